@@ -1,0 +1,164 @@
+//! Collision operators (BGK and TRT) with Guo forcing, on shifted populations h = f − w.
+//!
+//! Both are written for one node, `#[inline(always)]`, so the fused kernel (`crate::kernel`)
+//! becomes one straight-line loop body over x. The relaxation rates come from a two-value
+//! viscosity field: `Rates` for the outside fluid and for the inside of vesicles, selected by a
+//! per-node flag (`crate::fluid::Fluid::set_inside`).
+pub mod bgk;
+pub mod equilibrium;
+pub mod trt;
+
+use crate::precision::Real;
+use serde::{Deserialize, Serialize};
+
+/// Which collision operator relaxes the populations.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CollisionKind {
+    /// Two-relaxation-time (Ginzburg): τ⁺ sets the viscosity, τ⁻ follows from the magic
+    /// parameter Λ_TRT = (τ⁺ − ½)(τ⁻ − ½), kept fixed across the viscosity jump.
+    /// 3/16 puts halfway bounce-back walls exactly mid-link (numerics.md §3.3).
+    Trt {
+        /// The magic parameter Λ_TRT (default 3/16).
+        magic: f64,
+    },
+    /// Single relaxation time (the study's choice); inaccurate at large τ (numerics.md §3.3).
+    Bgk,
+}
+
+impl CollisionKind {
+    /// Name used in provenance.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CollisionKind::Trt { .. } => "trt",
+            CollisionKind::Bgk => "bgk",
+        }
+    }
+}
+
+/// Relaxation rates of one fluid region, in the storage precision.
+///
+/// `plus`/`minus` are ω⁺ = 1/τ⁺ and ω⁻ = 1/τ⁻; `force_plus`/`force_minus` are the Guo
+/// prefactors 1 − ω±/2 of the even and odd parts of the source (Guo, Zheng & Shi, PRE 65,
+/// 046308 (2002), Eq. 20, split into ± parts for TRT). For BGK ω⁻ = ω⁺.
+#[derive(Debug, Clone, Copy)]
+pub struct Rates<T> {
+    /// ω⁺.
+    pub plus: T,
+    /// ω⁻.
+    pub minus: T,
+    /// 1 − ω⁺/2.
+    pub force_plus: T,
+    /// 1 − ω⁻/2.
+    pub force_minus: T,
+    /// τ⁺ in f64, for diagnostics.
+    pub tau_plus: f64,
+}
+
+impl<T: Real> Rates<T> {
+    /// Rates for relaxation time `tau` (= τ⁺, sets ν = c_s²(τ − ½)).
+    pub fn new(kind: CollisionKind, tau: f64) -> Self {
+        let tau_minus = match kind {
+            CollisionKind::Trt { magic } => 0.5 + magic / (tau - 0.5),
+            CollisionKind::Bgk => tau,
+        };
+        let (wp, wm) = (1.0 / tau, 1.0 / tau_minus);
+        Rates {
+            plus: T::from_f64(wp),
+            minus: T::from_f64(wm),
+            force_plus: T::from_f64(1.0 - 0.5 * wp),
+            force_minus: T::from_f64(1.0 - 0.5 * wm),
+            tau_plus: tau,
+        }
+    }
+}
+
+/// A collision operator acting on one node.
+pub trait Collide: Send + Sync + 'static {
+    /// Relaxes the pre-collision shifted populations `h` in place and returns the velocity
+    /// u = (Σ h c + F/2)/ρ that the equilibrium used (the physical, half-force velocity).
+    /// With `FORCED = false` the force is ignored (and must be zero).
+    fn collide<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: T, r: &Rates<T>) -> (T, T);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bgk::Bgk;
+    use super::trt::Trt;
+    use super::*;
+    use crate::lattice::d2q9::{CX, CY, Q, W};
+
+    fn sample_state() -> [f64; 9] {
+        // A non-equilibrium state: shifted populations of ρ = 1.01, u = (0.03, −0.02) plus noise.
+        let mut h = [0.0; 9];
+        let (rho, ux, uy) = (1.01, 0.03, -0.02);
+        for q in 0..Q {
+            let cu = CX[q] as f64 * ux + CY[q] as f64 * uy;
+            h[q] = W[q] * (rho * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * (ux * ux + uy * uy)) - 1.0)
+                + 1e-3 * ((q as f64 * 1.7).sin());
+        }
+        h
+    }
+
+    fn mass_momentum(h: &[f64; 9]) -> (f64, f64, f64) {
+        let m = h.iter().sum::<f64>();
+        let jx = (0..Q).map(|q| h[q] * CX[q] as f64).sum::<f64>();
+        let jy = (0..Q).map(|q| h[q] * CY[q] as f64).sum::<f64>();
+        (m, jx, jy)
+    }
+
+    #[test]
+    fn collision_conserves_mass_and_adds_exactly_the_force_as_momentum() {
+        // Guo forcing: post − pre momentum = F exactly (Σ S_i c_i = F, and the relaxation of
+        // momentum is zero because j_eq = j + F/2 is relaxed towards with either rate:
+        // numerics.md §2.3). Round-off tolerance: 1e-15 on O(1e-2) values.
+        let (fx, fy) = (2e-5, -3e-5);
+        for tau in [0.6, 1.0, 10.5] {
+            for kind in [CollisionKind::Bgk, CollisionKind::Trt { magic: 3.0 / 16.0 }] {
+                let r = Rates::<f64>::new(kind, tau);
+                let h0 = sample_state();
+                let mut h = h0;
+                match kind {
+                    CollisionKind::Bgk => Bgk::collide::<f64, true>(&mut h, fx, fy, &r),
+                    _ => Trt::collide::<f64, true>(&mut h, fx, fy, &r),
+                };
+                let (m0, jx0, jy0) = mass_momentum(&h0);
+                let (m1, jx1, jy1) = mass_momentum(&h);
+                assert!((m1 - m0).abs() < 1e-15, "mass {m0} -> {m1}");
+                assert!((jx1 - jx0 - fx).abs() < 1e-15, "x momentum");
+                assert!((jy1 - jy0 - fy).abs() < 1e-15, "y momentum");
+            }
+        }
+    }
+
+    #[test]
+    fn trt_with_equal_rates_is_bgk() {
+        // TRT with magic = (τ − ½)² has τ⁻ = τ⁺, i.e. it is BGK; agreement to round-off.
+        let tau = 1.3;
+        let magic = (tau - 0.5) * (tau - 0.5);
+        let (rb, rt) =
+            (Rates::<f64>::new(CollisionKind::Bgk, tau), Rates::<f64>::new(CollisionKind::Trt { magic }, tau));
+        let (mut hb, mut ht) = (sample_state(), sample_state());
+        let ub = Bgk::collide::<f64, true>(&mut hb, 1e-5, 2e-5, &rb);
+        let ut = Trt::collide::<f64, true>(&mut ht, 1e-5, 2e-5, &rt);
+        for q in 0..Q {
+            assert!((hb[q] - ht[q]).abs() < 1e-16, "q={q}: {} vs {}", hb[q], ht[q]);
+        }
+        assert!((ub.0 - ut.0).abs() < 1e-16 && (ub.1 - ut.1).abs() < 1e-16);
+    }
+
+    #[test]
+    fn unforced_path_equals_forced_path_with_zero_force() {
+        // The force-free fast path must agree bit for bit with the forced path at F = 0.
+        let r = Rates::<f64>::new(CollisionKind::Trt { magic: 0.1875 }, 0.9);
+        let (mut a, mut b) = (sample_state(), sample_state());
+        Trt::collide::<f64, true>(&mut a, 0.0, 0.0, &r);
+        Trt::collide::<f64, false>(&mut b, 0.0, 0.0, &r);
+        assert_eq!(a, b);
+        let r = Rates::<f64>::new(CollisionKind::Bgk, 0.9);
+        let (mut a, mut b) = (sample_state(), sample_state());
+        Bgk::collide::<f64, true>(&mut a, 0.0, 0.0, &r);
+        Bgk::collide::<f64, false>(&mut b, 0.0, 0.0, &r);
+        assert_eq!(a, b);
+    }
+}

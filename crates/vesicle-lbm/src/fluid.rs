@@ -1,0 +1,483 @@
+//! The lattice-Boltzmann fluid: populations, viscosity flags, force field, and one time step
+//! (fused pull-stream + collide, `crate::kernel`), with the wall stress measured on the way.
+//!
+//! All quantities here are in lattice units (Δx = Δt = 1, ρ0 = 1).
+use crate::boundary::{Boundary, Link};
+use crate::collision::bgk::Bgk;
+use crate::collision::equilibrium::{equilibrium_shifted, moments};
+use crate::collision::trt::Trt;
+use crate::collision::{Collide, CollisionKind, Rates};
+use crate::field::Grid;
+use crate::forcing::ForceField;
+use crate::kernel::{update_row, RowInputs};
+use crate::lattice::d2q9::{CX, CY, Q, W};
+use crate::precision::Real;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Errors of fluid construction.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FluidError {
+    /// A grid dimension is zero, or a channel has fewer than 2 rows.
+    #[error("invalid grid {nx}×{ny}: {reason}")]
+    InvalidGrid {
+        /// Columns.
+        nx: usize,
+        /// Rows.
+        ny: usize,
+        /// Why.
+        reason: &'static str,
+    },
+    /// A relaxation time is not above ½ (zero or negative viscosity) or not finite.
+    #[error("relaxation time {name} = {value} must be finite and > 0.5")]
+    InvalidTau {
+        /// Which one (`tau_out`, `tau_in`).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The TRT magic parameter must be positive and finite.
+    #[error("trt_magic = {0} must be finite and > 0")]
+    InvalidMagic(f64),
+    /// The job's thread pool could not be built.
+    #[error("could not build a thread pool of {threads} threads: {message}")]
+    ThreadPool {
+        /// Requested threads.
+        threads: usize,
+        /// The pool builder's message.
+        message: String,
+    },
+}
+
+/// What defines a fluid (lattice units).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FluidConfig {
+    /// Columns (periodic direction).
+    pub nx: usize,
+    /// Fluid rows.
+    pub ny: usize,
+    /// Walls or periodic box.
+    pub boundary: Boundary,
+    /// BGK or TRT.
+    pub collision: CollisionKind,
+    /// Relaxation time of the outside (suspending) fluid, ν_out = (τ_out − ½)/3.
+    pub tau_out: f64,
+    /// Relaxation time at nodes flagged inside.
+    pub tau_in: f64,
+    /// Uniform body force density (x, y), added to the force field at every node.
+    pub lat_body_force: [f64; 2],
+    /// Threads for the row-parallel sweep (1 = serial; results are identical either way).
+    pub threads: usize,
+}
+
+/// Initial state of one node: density, velocity and velocity gradient `grad[a][b] = ∂_a u_b`
+/// (for the Chapman–Enskog non-equilibrium part).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodeInit {
+    /// Density.
+    pub rho: f64,
+    /// Velocity.
+    pub u: [f64; 2],
+    /// Velocity gradient ∂_a u_b.
+    pub grad: [[f64; 2]; 2],
+}
+
+/// Shear stress σ_xy on the fluid at each wall, per unit wall length (lattice units), from the
+/// momentum exchanged in the last step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct WallStress {
+    /// At the bottom wall (y = −½): +ΔP_x/L_x.
+    pub bottom: f64,
+    /// At the top wall (y = ny − ½): −ΔP_x/L_x.
+    pub top: f64,
+}
+
+impl WallStress {
+    /// The mean over both walls.
+    pub fn mean(&self) -> f64 {
+        0.5 * (self.bottom + self.top)
+    }
+}
+
+/// The fluid state and its step.
+pub struct Fluid<T: Real> {
+    grid: Grid,
+    cfg: FluidConfig,
+    /// Post-collision populations f*(t) (shifted), and the buffer the next step writes.
+    f: Vec<T>,
+    f_next: Vec<T>,
+    links: Vec<[Link; Q]>,
+    rates_out: Rates<T>,
+    rates_in: Rates<T>,
+    inside: Vec<u8>,
+    any_inside: bool,
+    force: ForceField<T>,
+    vel_x: Vec<T>,
+    vel_y: Vec<T>,
+    row_momentum: Vec<f64>,
+    pool: Option<rayon::ThreadPool>,
+    steps: u64,
+}
+
+impl<T: Real> Fluid<T> {
+    /// A fluid at rest (ρ = 1, u = 0) with no flags and no force.
+    pub fn new(cfg: FluidConfig) -> Result<Self, FluidError> {
+        let (nx, ny) = (cfg.nx, cfg.ny);
+        if nx == 0 || ny == 0 {
+            return Err(FluidError::InvalidGrid { nx, ny, reason: "dimensions must be positive" });
+        }
+        if matches!(cfg.boundary, Boundary::Channel { .. }) && ny < 2 {
+            return Err(FluidError::InvalidGrid { nx, ny, reason: "a channel needs at least 2 rows" });
+        }
+        for (name, value) in [("tau_out", cfg.tau_out), ("tau_in", cfg.tau_in)] {
+            if !(value.is_finite() && value > 0.5) {
+                return Err(FluidError::InvalidTau { name, value });
+            }
+        }
+        if let CollisionKind::Trt { magic } = cfg.collision {
+            if !(magic.is_finite() && magic > 0.0) {
+                return Err(FluidError::InvalidMagic(magic));
+            }
+        }
+        let pool = if cfg.threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(cfg.threads)
+                    .build()
+                    .map_err(|e| FluidError::ThreadPool { threads: cfg.threads, message: e.to_string() })?,
+            )
+        } else {
+            None
+        };
+        let grid = Grid { nx, ny };
+        let links = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
+        Ok(Fluid {
+            grid,
+            cfg,
+            f: vec![T::ZERO; grid.populations_len()],
+            f_next: vec![T::ZERO; grid.populations_len()],
+            links,
+            rates_out: Rates::new(cfg.collision, cfg.tau_out),
+            rates_in: Rates::new(cfg.collision, cfg.tau_in),
+            inside: vec![0; grid.cells()],
+            any_inside: false,
+            force: ForceField::new(grid),
+            vel_x: vec![T::ZERO; grid.cells()],
+            vel_y: vec![T::ZERO; grid.cells()],
+            row_momentum: vec![0.0; ny],
+            pool,
+            steps: 0,
+        })
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FluidConfig {
+        &self.cfg
+    }
+
+    /// Steps taken since construction.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The force field (the immersed boundary spreads into it; cleared by the caller).
+    pub fn force_mut(&mut self) -> &mut ForceField<T> {
+        &mut self.force
+    }
+
+    /// The force field.
+    pub fn force(&self) -> &ForceField<T> {
+        &self.force
+    }
+
+    /// Inside flags (1 = τ_in), indexed by `Grid::cell`, for the caller to refill.
+    /// Call `flags_changed` afterwards.
+    pub fn inside_mut(&mut self) -> &mut [u8] {
+        &mut self.inside
+    }
+
+    /// Inside flags.
+    pub fn inside(&self) -> &[u8] {
+        &self.inside
+    }
+
+    /// Recomputes whether the flagged (two-viscosity) path is needed.
+    pub fn flags_changed(&mut self) {
+        self.any_inside = self.inside.iter().any(|&v| v != 0);
+    }
+
+    /// Whether the step runs the two-viscosity path (flags set and τ_in ≠ τ_out).
+    pub fn contrast_active(&self) -> bool {
+        self.any_inside && self.cfg.tau_in != self.cfg.tau_out
+    }
+
+    /// The velocity stored by the last step in rows that carried a force (what the immersed
+    /// boundary interpolates), indexed by `Grid::cell`.
+    pub fn stored_velocity(&self) -> (&[T], &[T]) {
+        (&self.vel_x, &self.vel_y)
+    }
+
+    /// Post-collision populations (shifted), indexed by `Grid::idx` (for checkpoints and tests).
+    pub fn populations(&self) -> &[T] {
+        &self.f
+    }
+
+    /// Replaces the populations (a checkpoint being restored). Lengths must match.
+    pub fn set_populations(&mut self, f: &[T], steps: u64) {
+        self.f.copy_from_slice(f);
+        self.steps = steps;
+    }
+
+    /// Sets every node from `init` (equilibrium plus the Chapman–Enskog non-equilibrium part
+    /// f_neq = −τ⁺ w ρ/c_s² Q:∇u, Q = cc − c_s² I), then collides once so the buffer holds
+    /// post-collision populations (the state the kernel streams from).
+    pub fn init_with(&mut self, init: impl Fn(usize, usize) -> NodeInit) {
+        let g = self.grid;
+        for y in 0..g.ny {
+            for x in 0..g.nx {
+                let n = init(x, y);
+                let tau = self.tau_at(x, y);
+                let h = pre_collision_state(&n, tau);
+                for (q, hq) in h.iter().enumerate() {
+                    self.f[g.idx(q, x, y)] = T::from_f64(*hq);
+                }
+            }
+        }
+        self.collide_in_place();
+    }
+
+    /// At rest, ρ = 1 (h = 0 is also post-collision when there is no force).
+    pub fn init_rest(&mut self) {
+        self.init_with(|_, _| NodeInit { rho: 1.0, u: [0.0, 0.0], grad: [[0.0; 2]; 2] });
+    }
+
+    /// The linear Couette profile u_x = u_wall (y + ½)/ny of the channel (DESIGN.md §2,
+    /// `init = shear`); a fluid at rest in a periodic box.
+    pub fn init_shear(&mut self) {
+        let Boundary::Channel { lat_u_wall } = self.cfg.boundary else {
+            return self.init_rest();
+        };
+        let ny = self.grid.ny as f64;
+        let gamma = lat_u_wall / ny;
+        self.init_with(|_, y| NodeInit {
+            rho: 1.0,
+            u: [gamma * (y as f64 + 0.5), 0.0],
+            grad: [[0.0, 0.0], [gamma, 0.0]],
+        });
+    }
+
+    fn tau_at(&self, x: usize, y: usize) -> f64 {
+        if self.inside[self.grid.cell(x, y)] != 0 {
+            self.cfg.tau_in
+        } else {
+            self.cfg.tau_out
+        }
+    }
+
+    /// One collision of the stored (pre-collision) populations, without streaming.
+    fn collide_in_place(&mut self) {
+        match self.cfg.collision {
+            CollisionKind::Trt { .. } => self.collide_in_place_with::<Trt>(),
+            CollisionKind::Bgk => self.collide_in_place_with::<Bgk>(),
+        }
+    }
+
+    fn collide_in_place_with<C: Collide>(&mut self) {
+        let g = self.grid;
+        let (bx, by) = (self.cfg.lat_body_force[0], self.cfg.lat_body_force[1]);
+        for y in 0..g.ny {
+            for x in 0..g.nx {
+                let mut h: [T; Q] = std::array::from_fn(|q| self.f[g.idx(q, x, y)]);
+                let (fx, fy) = self.force.get(x, y);
+                let r = if self.inside[g.cell(x, y)] != 0 { &self.rates_in } else { &self.rates_out };
+                C::collide::<T, true>(&mut h, T::from_f64(fx + bx), T::from_f64(fy + by), r);
+                for (q, hq) in h.iter().enumerate() {
+                    self.f[g.idx(q, x, y)] = *hq;
+                }
+            }
+        }
+    }
+
+    /// One time step: stream + collide every row, measure the wall stress.
+    pub fn step(&mut self) -> WallStress {
+        let contrast = self.contrast_active();
+        match (self.cfg.collision, contrast) {
+            (CollisionKind::Trt { .. }, false) => self.sweep::<Trt, false>(),
+            (CollisionKind::Trt { .. }, true) => self.sweep::<Trt, true>(),
+            (CollisionKind::Bgk, false) => self.sweep::<Bgk, false>(),
+            (CollisionKind::Bgk, true) => self.sweep::<Bgk, true>(),
+        }
+        std::mem::swap(&mut self.f, &mut self.f_next);
+        self.steps += 1;
+        self.wall_stress()
+    }
+
+    fn sweep<C: Collide, const CONTRAST: bool>(&mut self) {
+        let g = self.grid;
+        let body = (T::from_f64(self.cfg.lat_body_force[0]), T::from_f64(self.cfg.lat_body_force[1]));
+        let has_body = self.cfg.lat_body_force != [0.0, 0.0];
+        let (src, links, inside, force) = (&self.f, &self.links, &self.inside, &self.force);
+        let (rates_out, rates_in) = (&self.rates_out, &self.rates_in);
+        let row = |y: usize, out: &mut [T], vx: &mut [T], vy: &mut [T]| -> f64 {
+            let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
+            let inp = RowInputs {
+                grid: g,
+                src,
+                links: &links[y],
+                inside: &inside[cells.clone()],
+                fx: &force.fx[cells.clone()],
+                fy: &force.fy[cells],
+                body,
+                rates_out,
+                rates_in,
+            };
+            if has_body || force.active[y] {
+                update_row::<T, C, true, CONTRAST>(&inp, out, vx, vy)
+            } else {
+                update_row::<T, C, false, CONTRAST>(&inp, out, vx, vy)
+            }
+        };
+        let rows = self
+            .f_next
+            .chunks_exact_mut(g.row_len())
+            .zip(self.vel_x.chunks_exact_mut(g.nx))
+            .zip(self.vel_y.chunks_exact_mut(g.nx))
+            .zip(self.row_momentum.iter_mut());
+        match &self.pool {
+            None => {
+                for (y, (((out, vx), vy), p)) in rows.enumerate() {
+                    *p = row(y, out, vx, vy);
+                }
+            }
+            Some(pool) => pool.install(|| {
+                self.f_next
+                    .par_chunks_exact_mut(g.row_len())
+                    .zip(self.vel_x.par_chunks_exact_mut(g.nx))
+                    .zip(self.vel_y.par_chunks_exact_mut(g.nx))
+                    .zip(self.row_momentum.par_iter_mut())
+                    .enumerate()
+                    .for_each(|(y, (((out, vx), vy), p))| *p = row(y, out, vx, vy));
+            }),
+        }
+    }
+
+    /// The wall stress of the last step (zero in a periodic box).
+    pub fn wall_stress(&self) -> WallStress {
+        match self.cfg.boundary {
+            Boundary::PeriodicBox => WallStress::default(),
+            Boundary::Channel { .. } => {
+                let nx = self.grid.nx as f64;
+                WallStress { bottom: self.row_momentum[0] / nx, top: -self.row_momentum[self.grid.ny - 1] / nx }
+            }
+        }
+    }
+
+    /// The pre-collision populations f(t+1) − w at node (x, y), gathered along the same links
+    /// the kernel uses (f64).
+    pub fn pre_collision(&self, x: usize, y: usize) -> [f64; Q] {
+        let g = self.grid;
+        std::array::from_fn(|q| {
+            let l = self.links[y][q];
+            let xs = g.wrap_x(x as i64 - l.dx as i64);
+            self.f[g.idx(l.src_q, xs, l.src_y)].to_f64() + T::from_f64(l.add).to_f64()
+        })
+    }
+
+    /// Total force (field + body) at a node.
+    fn total_force(&self, x: usize, y: usize) -> (f64, f64) {
+        let (fx, fy) = self.force.get(x, y);
+        (fx + self.cfg.lat_body_force[0], fy + self.cfg.lat_body_force[1])
+    }
+
+    /// (ρ, u_x, u_y) at a node, with the half-force velocity u = (Σ f c + F/2)/ρ.
+    pub fn macroscopic(&self, x: usize, y: usize) -> (f64, f64, f64) {
+        let h = self.pre_collision(x, y);
+        let (drho, jx, jy) = moments(&h);
+        let (fx, fy) = self.total_force(x, y);
+        let rho = 1.0 + drho;
+        (rho, (jx + 0.5 * fx) / rho, (jy + 0.5 * fy) / rho)
+    }
+
+    /// The deviatoric stress σ'_xy of row `y`, averaged over x (numerics.md §4b):
+    /// σ'_xy = −(1 − 1/(2τ⁺)) Σ f^neq c_x c_y − ½ (1 − 1/(2τ⁺)) (F_x u_y + F_y u_x),
+    /// with f^neq = f − f^eq(ρ, u) of the pre-collision populations and the half-force u.
+    pub fn row_shear_stress(&self, y: usize) -> f64 {
+        let mut s = 0.0;
+        for x in 0..self.grid.nx {
+            let h = self.pre_collision(x, y);
+            let (rho, ux, uy) = self.macroscopic(x, y);
+            let drho = rho - 1.0;
+            let pxy: f64 = (0..Q).map(|q| (h[q] - equilibrium_shifted(q, drho, ux, uy)) * (CX[q] * CY[q]) as f64).sum();
+            let (fx, fy) = self.total_force(x, y);
+            let k = 1.0 - 0.5 / self.tau_at(x, y);
+            s += -k * pxy - 0.5 * k * (fx * uy + fy * ux);
+        }
+        s / self.grid.nx as f64
+    }
+
+    /// Total mass Σ ρ (post-collision and pre-collision totals are equal: collision conserves
+    /// mass and streaming with bounce-back only moves it).
+    pub fn total_mass(&self) -> f64 {
+        self.cells_f64() + self.f.iter().map(|v| v.to_f64()).sum::<f64>()
+    }
+
+    fn cells_f64(&self) -> f64 {
+        self.grid.cells() as f64
+    }
+
+    /// Density and velocity fields (ρ, u_x, u_y), indexed by `Grid::cell`. Allocates: for
+    /// snapshots and tests, not for the time step.
+    pub fn fields(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let g = self.grid;
+        let mut rho = vec![0.0; g.cells()];
+        let mut ux = vec![0.0; g.cells()];
+        let mut uy = vec![0.0; g.cells()];
+        for y in 0..g.ny {
+            for x in 0..g.nx {
+                let c = g.cell(x, y);
+                (rho[c], ux[c], uy[c]) = self.macroscopic(x, y);
+            }
+        }
+        (rho, ux, uy)
+    }
+
+    /// Largest |u| over the domain (for the Mach guard).
+    pub fn max_speed(&self) -> f64 {
+        let g = self.grid;
+        let mut m: f64 = 0.0;
+        for y in 0..g.ny {
+            for x in 0..g.nx {
+                let (_, ux, uy) = self.macroscopic(x, y);
+                m = m.max((ux * ux + uy * uy).sqrt());
+            }
+        }
+        m
+    }
+
+    /// Whether every stored population is finite.
+    pub fn all_finite(&self) -> bool {
+        self.f.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Pre-collision shifted populations of a node: equilibrium plus the Chapman–Enskog first-order
+/// part f_neq,i = −3 τ w_i ρ (c_ia c_ib − δ_ab/3) ∂_a u_b.
+fn pre_collision_state(n: &NodeInit, tau: f64) -> [f64; Q] {
+    let drho = n.rho - 1.0;
+    std::array::from_fn(|q| {
+        let c = [CX[q] as f64, CY[q] as f64];
+        let mut qg = 0.0;
+        for a in 0..2 {
+            for b in 0..2 {
+                let delta = if a == b { 1.0 / 3.0 } else { 0.0 };
+                qg += (c[a] * c[b] - delta) * n.grad[a][b];
+            }
+        }
+        equilibrium_shifted(q, drho, n.u[0], n.u[1]) - 3.0 * tau * W[q] * n.rho * qg
+    })
+}

@@ -1,0 +1,2 @@
+//! Benchmarks (`rheosweep bench …`). Speed is measured here, never in tests.
+pub mod kernel;

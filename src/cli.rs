@@ -1,0 +1,130 @@
+//! The command line (DESIGN.md §5): one binary, subcommands.
+use crate::bench::kernel::{measure, KernelCase, KernelResult};
+use clap::{Args, Parser, Subcommand};
+use std::process::ExitCode;
+use vesicle_lbm::CollisionKind;
+
+#[derive(Parser)]
+#[command(name = "rheosweep", version, about = "Viscosity of 2D vesicle suspensions: simulations and parameter sweeps")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the sweep server (HTTP API, dashboard, workers). Not implemented yet.
+    Serve,
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Fluid-only MLUPS in a periodic box. Without --nx/--ny: the matrix 200² and 1000²,
+    /// TRT/BGK, f64/f32, 1 and 2 threads.
+    Kernel(KernelArgs),
+}
+
+#[derive(Args)]
+struct KernelArgs {
+    #[arg(long)]
+    nx: Option<usize>,
+    #[arg(long)]
+    ny: Option<usize>,
+    #[arg(long, default_value = "trt", value_parser = ["trt", "bgk"])]
+    collision: String,
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    precision: String,
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Minimum timed seconds per case.
+    #[arg(long, default_value_t = 2.0)]
+    seconds: f64,
+    /// Print JSON (one object for one case, an array for the matrix).
+    #[arg(long)]
+    json: bool,
+}
+
+fn collision(name: &str) -> CollisionKind {
+    match name {
+        "bgk" => CollisionKind::Bgk,
+        _ => CollisionKind::Trt { magic: 3.0 / 16.0 },
+    }
+}
+
+fn bench_kernel(a: &KernelArgs) -> anyhow::Result<()> {
+    let single = a.nx.is_some() || a.ny.is_some();
+    let mut cases = Vec::new();
+    if single {
+        let nx = a.nx.or(a.ny).unwrap_or(200);
+        let ny = a.ny.unwrap_or(nx);
+        cases.push(KernelCase {
+            nx,
+            ny,
+            collision: collision(&a.collision),
+            precision: a.precision.clone(),
+            threads: a.threads,
+            min_seconds: a.seconds,
+        });
+    } else {
+        for n in [200, 1000] {
+            for c in ["trt", "bgk"] {
+                for p in ["f64", "f32"] {
+                    for t in [1, 2] {
+                        cases.push(KernelCase {
+                            nx: n,
+                            ny: n,
+                            collision: collision(c),
+                            precision: p.into(),
+                            threads: t,
+                            min_seconds: a.seconds,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    let mut results: Vec<KernelResult> = Vec::new();
+    if !a.json {
+        println!("{:>6} {:>6} {:>4} {:>4} {:>3} {:>9} {:>8}", "nx", "ny", "coll", "prec", "thr", "MLUPS", "wall s");
+    }
+    for c in &cases {
+        let r = measure(c)?;
+        if !a.json {
+            println!(
+                "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9.1} {:>8.2}",
+                r.nx, r.ny, r.collision, r.precision, r.threads, r.mlups, r.wall_seconds
+            );
+        }
+        results.push(r);
+    }
+    if a.json {
+        if single {
+            println!("{}", serde_json::to_string(&results[0])?);
+        } else {
+            println!("{}", serde_json::to_string(&results)?);
+        }
+    }
+    Ok(())
+}
+
+/// Entry point of the binary.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Serve => {
+            eprintln!("rheosweep serve: the server is not implemented yet (issue \"The sweep service, core\")");
+            return ExitCode::from(1);
+        }
+        Command::Bench(BenchCommand::Kernel(a)) => bench_kernel(&a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
