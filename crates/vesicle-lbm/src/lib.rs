@@ -20,3 +20,4 @@ pub mod precision;
 pub use boundary::Boundary;
 pub use collision::CollisionKind;
 pub use fluid::{Fluid, FluidConfig, FluidError, NodeInit, WallStress};
+pub mod membrane;

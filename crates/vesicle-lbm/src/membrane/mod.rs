@@ -1,0 +1,109 @@
+//! Vesicle membranes: closed polygons of nodes, counter-clockwise, in lattice units.
+//!
+//! Node coordinates are stored unwrapped (a membrane crossing the periodic x boundary keeps
+//! contiguous coordinates); they are wrapped only when indexing the lattice.
+pub mod forces;
+pub mod repulsion;
+pub mod shape;
+
+use serde::{Deserialize, Serialize};
+
+/// Membrane moduli (lattice units): bending κ, local perimeter springs κ_P, area penalty κ_A.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Mechanics {
+    /// Bending rigidity κ: E_b = (κ/2) Σ c_k² l̄_k.
+    pub kappa: f64,
+    /// Local perimeter springs: E_P = Σ (κ_P/2)(l_j − l0_j)².
+    pub kappa_p: f64,
+    /// Area penalty: E_A = (κ_A/2)(A − A0)² (the study's force density κ_A (A − A0) n).
+    pub kappa_a: f64,
+}
+
+/// One membrane: node positions, the forces it exerts on the fluid, node velocities, and its
+/// rest state (segment rest lengths l0_j, area A0), plus scratch space for the force pass so
+/// that the time step allocates nothing.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Membrane {
+    /// Node positions (x, y), unwrapped.
+    pub pos: Vec<[f64; 2]>,
+    /// Force of each node on the fluid (internal + repulsion), set each step.
+    pub force: Vec<[f64; 2]>,
+    /// Velocity of each node (interpolated), set each step.
+    pub vel: Vec<[f64; 2]>,
+    /// Rest length of segment j = X_j → X_{j+1}.
+    pub rest_len: Vec<f64>,
+    /// Rest (initial) enclosed area A0.
+    pub area0: f64,
+    /// Rest perimeter Σ l0_j.
+    pub perimeter0: f64,
+    #[serde(skip)]
+    scratch: forces::Scratch,
+}
+
+impl Membrane {
+    /// A membrane whose current shape is its rest state (l0 = current lengths, A0 = area).
+    pub fn from_nodes(pos: Vec<[f64; 2]>) -> Self {
+        let n = pos.len();
+        let rest_len: Vec<f64> = (0..n).map(|j| dist(pos[j], pos[(j + 1) % n])).collect();
+        let area0 = shape::polygon_area(&pos);
+        let perimeter0 = rest_len.iter().sum();
+        Membrane {
+            force: vec![[0.0; 2]; n],
+            vel: vec![[0.0; 2]; n],
+            rest_len,
+            area0,
+            perimeter0,
+            scratch: forces::Scratch::new(n),
+            pos,
+        }
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether it has no nodes.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Current enclosed area (> 0 for counter-clockwise nodes).
+    pub fn area(&self) -> f64 {
+        shape::polygon_area(&self.pos)
+    }
+
+    /// Current perimeter.
+    pub fn perimeter(&self) -> f64 {
+        shape::polygon_perimeter(&self.pos)
+    }
+
+    /// Rebuilds scratch space after deserialisation (scratch is not serialised).
+    pub fn ensure_scratch(&mut self) {
+        if self.scratch.len() != self.pos.len() {
+            self.scratch = forces::Scratch::new(self.pos.len());
+        }
+    }
+
+    /// Bounding box (x_min, x_max, y_min, y_max).
+    pub fn bounds(&self) -> [f64; 4] {
+        let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+        for p in &self.pos {
+            b[0] = b[0].min(p[0]);
+            b[1] = b[1].max(p[0]);
+            b[2] = b[2].min(p[1]);
+            b[3] = b[3].max(p[1]);
+        }
+        b
+    }
+
+    /// Centroid of the enclosed area.
+    pub fn centroid(&self) -> [f64; 2] {
+        shape::area_centroid(&self.pos)
+    }
+}
+
+#[inline]
+pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+}
