@@ -206,6 +206,11 @@ impl<T: Real> Fluid<T> {
         &self.inside
     }
 
+    /// Declares whether any flag is set (the filler counted them), without a scan.
+    pub(crate) fn set_any_inside(&mut self, any: bool) {
+        self.any_inside = any;
+    }
+
     /// Recomputes whether the flagged (two-viscosity) path is needed.
     pub fn flags_changed(&mut self) {
         self.any_inside = self.inside.iter().any(|&v| v != 0);

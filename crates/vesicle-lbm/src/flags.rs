@@ -1,0 +1,168 @@
+//! Inside/outside flags by scanline even–odd fill, per vesicle, every step (numerics.md §3.2).
+//!
+//! A lattice node (i, j) is inside a polygon when a ray from it towards +x crosses the polygon
+//! an odd number of times. Per row j, the crossings x of the edges with (y_a > j) ≠ (y_b > j)
+//! (half-open rule: vertices exactly on the row are counted once) are sorted, and the nodes
+//! with x_{2m} ≤ i < x_{2m+1} are flagged — the same answer as the crossing test, including
+//! the measure-zero case of a node on an edge. Polygons are filled in unwrapped coordinates and
+//! the column index wrapped (periodic x); flags are OR-ed over vesicles, so an overlap cannot
+//! toggle parity. Cost O(edges × rows) per vesicle.
+use crate::field::Grid;
+use crate::membrane::Membrane;
+
+/// Reusable state of the fill: the crossing buffer and the rows flagged last time (so clearing
+/// touches only those rows).
+#[derive(Debug, Clone, Default)]
+pub struct FlagFiller {
+    crossings: Vec<f64>,
+    rows: Option<(usize, usize)>,
+}
+
+impl FlagFiller {
+    /// A filler with room for polygons of up to `max_nodes` nodes (more only costs one
+    /// allocation the first time).
+    pub fn new(max_nodes: usize) -> Self {
+        FlagFiller { crossings: Vec::with_capacity(max_nodes), rows: None }
+    }
+
+    /// Clears the previously flagged rows and flags the insides of `membranes`. Returns the
+    /// number of flagged nodes (0 means the uniform-τ path can run).
+    pub fn refill(&mut self, membranes: &[Membrane], grid: &Grid, inside: &mut [u8]) -> usize {
+        if let Some((lo, hi)) = self.rows.take() {
+            inside[grid.cell(0, lo)..grid.cell(0, hi) + grid.nx].fill(0);
+        }
+        let mut count = 0;
+        let mut rows: Option<(usize, usize)> = None;
+        for m in membranes {
+            let b = m.bounds();
+            let j0 = (b[2].ceil().max(0.0)) as usize;
+            let j1f = b[3].floor().min(grid.ny as f64 - 1.0);
+            if j1f < j0 as f64 {
+                continue;
+            }
+            let j1 = j1f as usize;
+            rows = Some(match rows {
+                None => (j0, j1),
+                Some((lo, hi)) => (lo.min(j0), hi.max(j1)),
+            });
+            for j in j0..=j1 {
+                count += self.fill_row(m, j, grid, inside);
+            }
+        }
+        self.rows = rows;
+        count
+    }
+
+    fn fill_row(&mut self, m: &Membrane, j: usize, grid: &Grid, inside: &mut [u8]) -> usize {
+        let yj = j as f64;
+        let n = m.pos.len();
+        self.crossings.clear();
+        for k in 0..n {
+            let (a, b) = (m.pos[k], m.pos[(k + 1) % n]);
+            if (a[1] > yj) != (b[1] > yj) {
+                self.crossings.push(a[0] + (yj - a[1]) * (b[0] - a[0]) / (b[1] - a[1]));
+            }
+        }
+        self.crossings.sort_unstable_by(|p, q| p.total_cmp(q));
+        let mut count = 0;
+        let row = grid.cell(0, j);
+        for pair in self.crossings.chunks_exact(2) {
+            // Nodes i with x_a ≤ i < x_b: i from ceil(x_a) to ceil(x_b) − 1.
+            let (i0, i1) = (pair[0].ceil() as i64, pair[1].ceil() as i64);
+            for i in i0..i1 {
+                let c = row + grid.wrap_x(i);
+                count += (inside[c] == 0) as usize;
+                inside[c] = 1;
+            }
+        }
+        count
+    }
+}
+
+/// Reference: the even–odd crossing test for one point against one polygon (brute force).
+pub fn point_in_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    for k in 0..n {
+        let (a, b) = (poly[k], poly[(k + 1) % n]);
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (xorshift) so the random polygons are reproducible.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn scanline_flags_equal_brute_force_point_in_polygon() {
+        let grid = Grid { nx: 60, ny: 50 };
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut filler = FlagFiller::new(200);
+        let mut inside = vec![0u8; grid.cells()];
+        let mut tested = 0;
+        for trial in 0..300 {
+            let n = 40 + (rng.next() * 100.0) as usize;
+            let mut ph: Vec<f64> = (0..n).map(|_| 2.0 * std::f64::consts::PI * rng.next()).collect();
+            ph.sort_by(|a, b| a.total_cmp(b));
+            let (phase, r0) = (rng.next() * 6.0, 8.0 + rng.next() * 12.0);
+            // Centre anywhere in x (also across the seam, and unwrapped beyond it).
+            let cx = -20.0 + rng.next() * 100.0;
+            let cy = 22.0 + rng.next() * 6.0;
+            let mut poly: Vec<[f64; 2]> = ph
+                .iter()
+                .map(|&p| {
+                    let r = r0 * (1.0 + 0.25 * (2.0 * p + phase).cos() + 0.1 * (5.0 * p).sin());
+                    [cx + r * p.cos(), cy + r * p.sin()]
+                })
+                .collect();
+            // Degenerate cases: every 7th vertex snapped onto a lattice node (on a row and a column).
+            for v in poly.iter_mut().step_by(7) {
+                *v = [v[0].round(), v[1].round()];
+            }
+            let m = Membrane::from_nodes(poly.clone());
+            filler.refill(std::slice::from_ref(&m), &grid, &mut inside);
+            for j in 0..grid.ny {
+                for i in 0..grid.nx {
+                    // A node is inside if any periodic image of it is inside the polygon.
+                    let expect = (-3..=3).any(|s: i64| point_in_polygon([i as f64 + (s * grid.nx as i64) as f64, j as f64], &poly));
+                    assert_eq!(inside[grid.cell(i, j)] != 0, expect, "trial {trial}: node ({i}, {j})");
+                    tested += 1;
+                }
+            }
+        }
+        assert_eq!(tested, 300 * 3000);
+    }
+
+    #[test]
+    fn flags_are_ored_over_vesicles_and_cleared_when_they_move() {
+        let grid = Grid { nx: 40, ny: 40 };
+        let sq = |x0: f64, y0: f64| Membrane::from_nodes(vec![[x0, y0], [x0 + 10.0, y0], [x0 + 10.0, y0 + 10.0], [x0, y0 + 10.0]]);
+        let mut filler = FlagFiller::new(8);
+        let mut inside = vec![0u8; grid.cells()];
+        // Overlapping squares: the overlap stays inside (global parity would clear it).
+        let n = filler.refill(&[sq(5.2, 5.2), sq(10.2, 10.2)], &grid, &mut inside);
+        assert_eq!(n, 100 + 100 - 25);
+        assert_eq!(inside[grid.cell(12, 12)], 1);
+        // Move far away: old flags are gone.
+        let n = filler.refill(&[sq(25.2, 25.2)], &grid, &mut inside);
+        assert_eq!(n, 100);
+        assert_eq!(inside.iter().map(|&v| v as usize).sum::<usize>(), 100);
+    }
+}

@@ -1,0 +1,64 @@
+//! Immersed-boundary coupling: discrete delta kernels, spreading node forces to the lattice and
+//! interpolating the lattice velocity to the nodes (Peskin, Acta Numerica 2002; numerics.md §2).
+//!
+//! Walls: lattice rows exist only for y = 0 … ny−1 (walls at y = −½ and ny − ½). Kernel weights
+//! on rows outside the fluid are dropped and the remaining y weights renormalised to sum to 1
+//! (HemoCell's treatment, numerics.md §2.5), so spreading still conserves the total force and
+//! a uniform flow is still interpolated exactly. The wall repulsion keeps nodes ≥ 2 lu from the
+//! wall planes, so in practice this only matters for a node pushed against a wall.
+pub mod interpolate;
+pub mod kernel;
+pub mod spread;
+
+pub use kernel::DeltaKernel;
+
+use crate::boundary::Boundary;
+use crate::field::Grid;
+
+/// Up to 4 lattice indices and weights along one axis.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Stencil {
+    pub idx: [usize; 4],
+    pub w: [f64; 4],
+    pub n: usize,
+}
+
+/// The 2D stencil of a node at `pos`: x periodic, y wrapped (periodic box) or clipped and
+/// renormalised (channel).
+pub(crate) fn stencil(kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, pos: [f64; 2]) -> (Stencil, Stencil) {
+    let (x0, wx, n) = kernel.weights(pos[0]);
+    let mut sx = Stencil { idx: [0; 4], w: [0.0; 4], n };
+    for m in 0..n {
+        sx.idx[m] = grid.wrap_x(x0 + m as i64);
+        sx.w[m] = wx[m];
+    }
+    let (y0, wy, n) = kernel.weights(pos[1]);
+    let mut sy = Stencil { idx: [0; 4], w: [0.0; 4], n: 0 };
+    match boundary {
+        Boundary::PeriodicBox => {
+            for m in 0..n {
+                sy.idx[m] = (y0 + m as i64).rem_euclid(grid.ny as i64) as usize;
+                sy.w[m] = wy[m];
+            }
+            sy.n = n;
+        }
+        Boundary::Channel { .. } => {
+            let mut total = 0.0;
+            for m in 0..n {
+                let y = y0 + m as i64;
+                if y >= 0 && y < grid.ny as i64 && wy[m] != 0.0 {
+                    sy.idx[sy.n] = y as usize;
+                    sy.w[sy.n] = wy[m];
+                    total += wy[m];
+                    sy.n += 1;
+                }
+            }
+            if total > 0.0 && total != 1.0 {
+                for w in &mut sy.w[..sy.n] {
+                    *w /= total;
+                }
+            }
+        }
+    }
+    (sx, sy)
+}

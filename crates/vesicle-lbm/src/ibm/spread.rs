@@ -1,0 +1,21 @@
+//! Spreading node forces to the lattice: F(x) = Σ_k F_k W(x − X_k) (numerics.md §2.2). With
+//! Δx = 1 this is the force per cell, which Guo's scheme takes as the force density.
+use super::{stencil, DeltaKernel};
+use crate::boundary::Boundary;
+use crate::field::Grid;
+use crate::forcing::ForceField;
+use crate::membrane::Membrane;
+use crate::precision::Real;
+
+/// Adds the forces of `m` to `field` (which the caller cleared).
+pub fn spread<T: Real>(m: &Membrane, kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, field: &mut ForceField<T>) {
+    for (p, f) in m.pos.iter().zip(&m.force) {
+        let (sx, sy) = stencil(kernel, grid, boundary, *p);
+        for b in 0..sy.n {
+            for a in 0..sx.n {
+                let w = sx.w[a] * sy.w[b];
+                field.add(sx.idx[a], sy.idx[b], w * f[0], w * f[1]);
+            }
+        }
+    }
+}

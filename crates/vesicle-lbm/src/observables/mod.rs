@@ -1,0 +1,2 @@
+//! Observables measured from the state: the inclination angle (more follow with the run layer).
+pub mod inclination;

@@ -1,0 +1,165 @@
+//! The coupled fluid–membrane time step (DESIGN.md §3), for any number of vesicles:
+//!
+//! 1. membrane forces from the node positions X (`membrane::forces`, exact gradient), plus the
+//!    repulsion between vesicles and from the walls (`membrane::repulsion`);
+//! 2. spread them to the lattice (`ibm::spread`);
+//! 3. collide and stream, measuring the wall stress (`fluid::Fluid::step`);
+//! 4. interpolate the half-force velocity u = (Σ f c + F/2)/ρ to the nodes (`ibm::interpolate`)
+//!    and move them, X ← X + u (unwrapped x);
+//! 5. refill the inside/outside flags (`flags`), which set τ_in for the next step.
+//!
+//! The velocity of step 4 is the one the kernel computed in step 3 from the pre-collision
+//! populations and the force just spread (OpenLB's order, numerics.md §2.4): the membrane moves
+//! with the same F/2-corrected velocity the fluid sees. Nothing here allocates.
+use crate::boundary::Boundary;
+use crate::fluid::{Fluid, FluidConfig, FluidError, WallStress};
+use crate::flags::FlagFiller;
+use crate::ibm::{interpolate::interpolate, spread::spread, DeltaKernel};
+use crate::membrane::repulsion::{self, Domain, Repulsion};
+use crate::membrane::{Mechanics, Membrane};
+use crate::precision::Real;
+use serde::{Deserialize, Serialize};
+
+/// The initial fluid state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FluidInit {
+    /// The linear Couette profile with its non-equilibrium part (a channel), or rest.
+    #[default]
+    Shear,
+    /// At rest (the study's start).
+    Rest,
+}
+
+/// Everything that defines a suspension in lattice units.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SuspensionConfig {
+    /// The fluid (τ_in is the inside relaxation time).
+    pub fluid: FluidConfig,
+    /// The immersed-boundary kernel.
+    pub kernel: DeltaKernel,
+    /// Membrane moduli.
+    pub mechanics: Mechanics,
+    /// Repulsion between vesicles and from walls.
+    pub repulsion: Repulsion,
+}
+
+/// Fluid plus vesicles.
+pub struct Suspension<T: Real> {
+    fluid: Fluid<T>,
+    membranes: Vec<Membrane>,
+    cfg: SuspensionConfig,
+    filler: FlagFiller,
+}
+
+impl<T: Real> Suspension<T> {
+    /// Builds the fluid, flags the insides and initialises the fluid.
+    pub fn new(cfg: SuspensionConfig, mut membranes: Vec<Membrane>, init: FluidInit) -> Result<Self, FluidError> {
+        for m in membranes.iter_mut() {
+            m.ensure_scratch();
+        }
+        let max_nodes = membranes.iter().map(|m| m.len()).max().unwrap_or(0);
+        let mut s = Suspension { fluid: Fluid::new(cfg.fluid)?, membranes, cfg, filler: FlagFiller::new(max_nodes) };
+        s.refill_flags();
+        match init {
+            FluidInit::Shear => s.fluid.init_shear(),
+            FluidInit::Rest => s.fluid.init_rest(),
+        }
+        Ok(s)
+    }
+
+    /// Whether the viscosity contrast needs flags at all (Λ ≠ 1).
+    fn contrast(&self) -> bool {
+        self.cfg.fluid.tau_in != self.cfg.fluid.tau_out && !self.membranes.is_empty()
+    }
+
+    fn refill_flags(&mut self) {
+        if self.contrast() {
+            let grid = self.fluid.grid();
+            let n = self.filler.refill(&self.membranes, &grid, self.fluid.inside_mut());
+            self.fluid.set_any_inside(n > 0);
+        }
+    }
+
+    /// The repulsion domain: periodic length and wall planes.
+    pub fn domain(&self) -> Domain {
+        let g = self.fluid.grid();
+        let walls = match self.cfg.fluid.boundary {
+            Boundary::PeriodicBox => None,
+            Boundary::Channel { .. } => Some((-0.5, g.ny as f64 - 0.5)),
+        };
+        Domain { lx: g.nx as f64, walls }
+    }
+
+    /// One coupled time step; returns the wall stress.
+    pub fn step(&mut self) -> WallStress {
+        let grid = self.fluid.grid();
+        let boundary = self.cfg.fluid.boundary;
+        let kernel = self.cfg.kernel;
+        if !self.membranes.is_empty() {
+            // 1. forces
+            for m in self.membranes.iter_mut() {
+                m.internal_forces(&self.cfg.mechanics);
+            }
+            let dom = self.domain();
+            repulsion::apply(&mut self.membranes, &self.cfg.repulsion, &dom);
+            // 2. spread
+            let field = self.fluid.force_mut();
+            field.clear();
+            for m in &self.membranes {
+                spread(m, kernel, &grid, &boundary, field);
+            }
+        }
+        // 3. collide and stream
+        let stress = self.fluid.step();
+        if !self.membranes.is_empty() {
+            // 4. interpolate and move
+            let (ux, uy) = self.fluid.stored_velocity();
+            for m in self.membranes.iter_mut() {
+                interpolate(m, kernel, &grid, &boundary, ux, uy);
+                for (p, v) in m.pos.iter_mut().zip(&m.vel) {
+                    p[0] += v[0];
+                    p[1] += v[1];
+                }
+            }
+            // 5. flags for the next step
+            self.refill_flags();
+        }
+        stress
+    }
+
+    /// The fluid.
+    pub fn fluid(&self) -> &Fluid<T> {
+        &self.fluid
+    }
+
+    /// The fluid, mutably (checkpoint restore).
+    pub fn fluid_mut(&mut self) -> &mut Fluid<T> {
+        &mut self.fluid
+    }
+
+    /// The membranes.
+    pub fn membranes(&self) -> &[Membrane] {
+        &self.membranes
+    }
+
+    /// Replaces the membranes (checkpoint restore) and refills the flags.
+    pub fn set_membranes(&mut self, membranes: Vec<Membrane>) {
+        self.membranes = membranes;
+        for m in self.membranes.iter_mut() {
+            m.ensure_scratch();
+        }
+        self.refill_flags();
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SuspensionConfig {
+        &self.cfg
+    }
+
+    /// Total membrane energy (internal energies plus repulsion).
+    pub fn membrane_energy(&self) -> f64 {
+        let internal: f64 = self.membranes.iter().map(|m| m.energy(&self.cfg.mechanics)).sum();
+        internal + repulsion::energy(&self.membranes, &self.cfg.repulsion, &self.domain())
+    }
+}
