@@ -141,7 +141,8 @@ mod tests {
             for j in 0..grid.ny {
                 for i in 0..grid.nx {
                     // A node is inside if any periodic image of it is inside the polygon.
-                    let expect = (-3..=3).any(|s: i64| point_in_polygon([i as f64 + (s * grid.nx as i64) as f64, j as f64], &poly));
+                    let expect = (-3..=3)
+                        .any(|s: i64| point_in_polygon([i as f64 + (s * grid.nx as i64) as f64, j as f64], &poly));
                     assert_eq!(inside[grid.cell(i, j)] != 0, expect, "trial {trial}: node ({i}, {j})");
                     tested += 1;
                 }
@@ -153,7 +154,9 @@ mod tests {
     #[test]
     fn flags_are_ored_over_vesicles_and_cleared_when_they_move() {
         let grid = Grid { nx: 40, ny: 40 };
-        let sq = |x0: f64, y0: f64| Membrane::from_nodes(vec![[x0, y0], [x0 + 10.0, y0], [x0 + 10.0, y0 + 10.0], [x0, y0 + 10.0]]);
+        let sq = |x0: f64, y0: f64| {
+            Membrane::from_nodes(vec![[x0, y0], [x0 + 10.0, y0], [x0 + 10.0, y0 + 10.0], [x0, y0 + 10.0]])
+        };
         let mut filler = FlagFiller::new(8);
         let mut inside = vec![0u8; grid.cells()];
         // Overlapping squares: the overlap stays inside (global parity would clear it).

@@ -112,8 +112,9 @@ pub struct Fluid<T: Real> {
     inside: Vec<u8>,
     any_inside: bool,
     force: ForceField<T>,
-    vel_x: Vec<T>,
-    vel_y: Vec<T>,
+    /// Post-stream velocities computed on demand this step (`velocity_memo`), stamped with the
+    /// step count they belong to.
+    vel_memo: Vec<(u64, f64, f64)>,
     row_momentum: Vec<f64>,
     pool: Option<rayon::ThreadPool>,
     steps: u64,
@@ -162,8 +163,7 @@ impl<T: Real> Fluid<T> {
             inside: vec![0; grid.cells()],
             any_inside: false,
             force: ForceField::new(grid),
-            vel_x: vec![T::ZERO; grid.cells()],
-            vel_y: vec![T::ZERO; grid.cells()],
+            vel_memo: vec![(u64::MAX, 0.0, 0.0); grid.cells()],
             row_momentum: vec![0.0; ny],
             pool,
             steps: 0,
@@ -221,10 +221,17 @@ impl<T: Real> Fluid<T> {
         self.any_inside && self.cfg.tau_in != self.cfg.tau_out
     }
 
-    /// The velocity stored by the last step in rows that carried a force (what the immersed
-    /// boundary interpolates), indexed by `Grid::cell`.
-    pub fn stored_velocity(&self) -> (&[T], &[T]) {
-        (&self.vel_x, &self.vel_y)
+    /// The half-force velocity of the current (streamed) populations at a node,
+    /// u = (Σ f c + F/2)/ρ with the force field as it is, computed once per node and step.
+    pub fn velocity_memo(&mut self, x: usize, y: usize) -> (f64, f64) {
+        let c = self.grid.cell(x, y);
+        let (stamp, ux, uy) = self.vel_memo[c];
+        if stamp == self.steps {
+            return (ux, uy);
+        }
+        let (_, ux, uy) = self.macroscopic(x, y);
+        self.vel_memo[c] = (self.steps, ux, uy);
+        (ux, uy)
     }
 
     /// Post-collision populations (shifted), indexed by `Grid::idx` (for checkpoints and tests).
@@ -328,7 +335,7 @@ impl<T: Real> Fluid<T> {
         let has_body = self.cfg.lat_body_force != [0.0, 0.0];
         let (src, links, inside, force) = (&self.f, &self.links, &self.inside, &self.force);
         let (rates_out, rates_in) = (&self.rates_out, &self.rates_in);
-        let row = |y: usize, out: &mut [T], vx: &mut [T], vy: &mut [T]| -> f64 {
+        let row = |y: usize, out: &mut [T]| -> f64 {
             let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
             let inp = RowInputs {
                 grid: g,
@@ -342,31 +349,25 @@ impl<T: Real> Fluid<T> {
                 rates_in,
             };
             if has_body || force.active[y] {
-                update_row::<T, C, true, CONTRAST>(&inp, out, vx, vy)
+                update_row::<T, C, true, CONTRAST>(&inp, out)
             } else {
-                update_row::<T, C, false, CONTRAST>(&inp, out, vx, vy)
+                update_row::<T, C, false, CONTRAST>(&inp, out)
             }
         };
-        let rows = self
-            .f_next
-            .chunks_exact_mut(g.row_len())
-            .zip(self.vel_x.chunks_exact_mut(g.nx))
-            .zip(self.vel_y.chunks_exact_mut(g.nx))
-            .zip(self.row_momentum.iter_mut());
         match &self.pool {
             None => {
-                for (y, (((out, vx), vy), p)) in rows.enumerate() {
-                    *p = row(y, out, vx, vy);
+                for (y, (out, p)) in
+                    self.f_next.chunks_exact_mut(g.row_len()).zip(self.row_momentum.iter_mut()).enumerate()
+                {
+                    *p = row(y, out);
                 }
             }
             Some(pool) => pool.install(|| {
                 self.f_next
                     .par_chunks_exact_mut(g.row_len())
-                    .zip(self.vel_x.par_chunks_exact_mut(g.nx))
-                    .zip(self.vel_y.par_chunks_exact_mut(g.nx))
                     .zip(self.row_momentum.par_iter_mut())
                     .enumerate()
-                    .for_each(|(y, (((out, vx), vy), p))| *p = row(y, out, vx, vy));
+                    .for_each(|(y, (out, p))| *p = row(y, out));
             }),
         }
     }

@@ -35,15 +35,12 @@ pub(crate) struct RowInputs<'a, T> {
     pub rates_in: &'a Rates<T>,
 }
 
-/// Updates one row into `out` (its 9·nx chunk). In `FORCED` rows the half-force velocity is
-/// stored into `vx`, `vy` (the immersed boundary interpolates it; rows without force are never
-/// read by it). Returns the x-momentum given to a wall by this row's wall links (0 elsewhere).
+/// Updates one row into `out` (its 9·nx chunk). Returns the x-momentum given to a wall by this
+/// row's wall links (0 elsewhere).
 #[inline(always)]
 pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
-    vx: &mut [T],
-    vy: &mut [T],
 ) -> f64 {
     let nx = inp.grid.nx;
     let links = inp.links;
@@ -52,12 +49,12 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
     let mut chunks = out.chunks_exact_mut(nx);
     let mut outs: [&mut [T]; Q] = std::array::from_fn(|_| chunks.next().expect("row chunk has 9 runs"));
 
-    let node = |h: &mut [T; Q], inside: u8, fx: T, fy: T| -> (T, T) {
+    let node = |h: &mut [T; Q], inside: u8, fx: T, fy: T| {
         let r = if CONTRAST && inside != 0 { inp.rates_in } else { inp.rates_out };
         if FORCED {
-            C::collide::<T, true>(h, fx + inp.body.0, fy + inp.body.1, r)
+            C::collide::<T, true>(h, fx + inp.body.0, fy + inp.body.1, r);
         } else {
-            C::collide::<T, false>(h, T::ZERO, T::ZERO, r)
+            C::collide::<T, false>(h, T::ZERO, T::ZERO, r);
         }
     };
 
@@ -69,18 +66,13 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
         let osub: [&mut [T]; Q] = std::array::from_fn(|_| osub.next().expect("9 runs"));
         let flags = &inp.inside[1..1 + m];
         let (fxs, fys) = (&inp.fx[1..1 + m], &inp.fy[1..1 + m]);
-        let (vxs, vys) = (&mut vx[1..1 + m], &mut vy[1..1 + m]);
         for k in 0..m {
             let mut h: [T; Q] = std::array::from_fn(|q| sub[q][k] + add[q]);
             let (fx, fy) = if FORCED { (fxs[k], fys[k]) } else { (T::ZERO, T::ZERO) };
             let flag = if CONTRAST { flags[k] } else { 0 };
-            let (ux, uy) = node(&mut h, flag, fx, fy);
+            node(&mut h, flag, fx, fy);
             for q in 0..Q {
                 osub[q][k] = h[q];
-            }
-            if FORCED {
-                vxs[k] = ux;
-                vys[k] = uy;
             }
         }
     }
@@ -93,13 +85,9 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
         });
         let (fx, fy) = if FORCED { (inp.fx[x], inp.fy[x]) } else { (T::ZERO, T::ZERO) };
         let flag = if CONTRAST { inp.inside[x] } else { 0 };
-        let (ux, uy) = node(&mut h, flag, fx, fy);
+        node(&mut h, flag, fx, fy);
         for q in 0..Q {
             outs[q][x] = h[q];
-        }
-        if FORCED {
-            vx[x] = ux;
-            vy[x] = uy;
         }
     }
     wall_momentum(&runs, links, nx)

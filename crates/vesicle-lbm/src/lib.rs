@@ -26,6 +26,7 @@ pub(crate) mod kernel;
 pub mod lattice;
 pub mod membrane;
 pub mod observables;
+pub mod params;
 pub mod precision;
 pub mod suspension;
 

@@ -8,12 +8,14 @@
 //!    and move them, X ← X + u (unwrapped x);
 //! 5. refill the inside/outside flags (`flags`), which set τ_in for the next step.
 //!
-//! The velocity of step 4 is the one the kernel computed in step 3 from the pre-collision
-//! populations and the force just spread (OpenLB's order, numerics.md §2.4): the membrane moves
-//! with the same F/2-corrected velocity the fluid sees. Nothing here allocates.
+//! The velocity of step 4 is that of the streamed populations with the force of this step,
+//! u^{n+1} = (Σ f^{n+1} c + F^n/2)/ρ (Krüger's order, numerics.md §2.4). Handing over the
+//! pre-collision velocity of the fused kernel instead (which sees F^n only by half) delays the
+//! membrane's response by a step and made the linear2 and peskin3 kernels blow up at κ = 0.01
+//! where this order is stable at κ = 0.3 (measured; docs/stability.md). Nothing here allocates.
 use crate::boundary::Boundary;
-use crate::fluid::{Fluid, FluidConfig, FluidError, WallStress};
 use crate::flags::FlagFiller;
+use crate::fluid::{Fluid, FluidConfig, FluidError, WallStress};
 use crate::ibm::{interpolate::interpolate, spread::spread, DeltaKernel};
 use crate::membrane::repulsion::{self, Domain, Repulsion};
 use crate::membrane::{Mechanics, Membrane};
@@ -113,10 +115,10 @@ impl<T: Real> Suspension<T> {
         // 3. collide and stream
         let stress = self.fluid.step();
         if !self.membranes.is_empty() {
-            // 4. interpolate and move
-            let (ux, uy) = self.fluid.stored_velocity();
+            // 4. interpolate the post-stream velocity and move
+            let fluid = &mut self.fluid;
             for m in self.membranes.iter_mut() {
-                interpolate(m, kernel, &grid, &boundary, ux, uy);
+                interpolate(m, kernel, &grid, &boundary, |x, y| fluid.velocity_memo(x, y));
                 for (p, v) in m.pos.iter_mut().zip(&m.vel) {
                     p[0] += v[0];
                     p[1] += v[1];

@@ -3,9 +3,9 @@
 //! Long: run with `cargo test --release -p vesicle-lbm --test ibm_stability -- --ignored --nocapture`;
 //! the printed table is docs/stability.md §1.
 //!
-//! Set-up (as numerics.md §7.2 / ibm_stability.py): a Δ = 0.9 ellipse of R0 = 12 at rest in its
-//! own rest state, in a 64² periodic box at rest, 3000 steps; "unstable" = max |u| > 0.05 or a
-//! non-finite value.
+//! Set-up (as numerics.md §7.2 / ibm_stability.py, there a 14×9 ellipse): a Δ = 0.9 ellipse of
+//! R0 = 12 (≈ 14.1 × 9.6) in its own rest state, in a 64² periodic box at rest, TRT, 3000 steps;
+//! "unstable" = max |u| > 0.05 or a non-finite value.
 use vesicle_lbm::membrane::shape::ellipse_nodes;
 use vesicle_lbm::{
     Boundary, CollisionKind, DeltaKernel, FluidConfig, FluidInit, Mechanics, Membrane, Repulsion, Suspension,
@@ -28,10 +28,10 @@ fn stable(kernel: DeltaKernel, spacing: f64, tau: f64, kappa: f64, kappa_p: f64)
         mechanics: Mechanics { kappa, kappa_p, kappa_a: 0.01 },
         repulsion: Repulsion { strength: 0.0, cutoff: 2.0, wall_strength: 0.0, wall_cutoff: 2.0 },
     };
-    // Start off the rest state: rest lengths from the Δ = 0.9 ellipse, nodes on a Δ = 0.85 one.
-    let mut m = Membrane::from_nodes(ellipse_nodes(12.0, 0.9, spacing, [32.0, 32.0], 0.0));
-    let moved = ellipse_nodes(12.0, 0.85, spacing, [32.0, 32.0], 0.0);
-    m.pos = moved;
+    // The ellipse is its own rest state (springs and area at rest); bending drives the flow and
+    // any unstable mode grows from round-off, as in ibm_stability.py. (A start away from A0 or
+    // l0 measures the size of the transient, not the explicit-coupling limit.)
+    let m = Membrane::from_nodes(ellipse_nodes(12.0, 0.9, spacing, [32.0, 32.0], 0.3));
     let mut s = Suspension::<f64>::new(cfg, vec![m], FluidInit::Rest).expect("valid case");
     for step in 0..3000 {
         s.step();

@@ -10,7 +10,8 @@ use vesicle_lbm::{
     SuspensionConfig,
 };
 
-const KERNELS: [DeltaKernel; 4] = [DeltaKernel::Peskin4, DeltaKernel::Peskin3, DeltaKernel::Linear2, DeltaKernel::Cosine4];
+const KERNELS: [DeltaKernel; 4] =
+    [DeltaKernel::Peskin4, DeltaKernel::Peskin3, DeltaKernel::Linear2, DeltaKernel::Cosine4];
 const TRT: CollisionKind = CollisionKind::Trt { magic: 3.0 / 16.0 };
 const NO_REPULSION: Repulsion = Repulsion { strength: 0.0, cutoff: 2.0, wall_strength: 0.0, wall_cutoff: 2.0 };
 
@@ -58,7 +59,7 @@ fn interpolating_a_uniform_flow_is_exact_for_every_kernel() {
     for boundary in [Boundary::Channel { lat_u_wall: 0.0 }, Boundary::PeriodicBox] {
         for k in KERNELS {
             let mut m = test_membrane();
-            interpolate(&mut m, k, &grid, &boundary, &ux, &uy);
+            interpolate(&mut m, k, &grid, &boundary, |x, y| (ux[grid.cell(x, y)], uy[grid.cell(x, y)]));
             for v in &m.vel {
                 assert!((v[0] - u0).abs() < 1e-16 && (v[1] - v0).abs() < 1e-16, "{k:?} {boundary:?}: {v:?}");
             }
@@ -218,4 +219,24 @@ fn a_vesicle_at_lambda_16_tumbles() {
     assert!(drop >= 180.0, "θ fell only {drop:.1}° from 45°: {th:?}");
     let a = (0.25 * th.len() as f64) as usize;
     assert!(th[th.len() - 1] < th[a], "θ does not keep decreasing");
+}
+
+/// Regression: moving the nodes with the fused kernel's pre-collision velocity (which sees the
+/// force of the step only by half, i.e. a one-step lag) made this case blow up within 120 steps
+/// (|u| ~ 0.5); with the post-stream velocity of DESIGN.md §3 it relaxes quietly (|u| ~ 5e-4).
+#[test]
+fn lagged_velocity_regression_linear2_kernel_stays_stable() {
+    let cfg = SuspensionConfig {
+        fluid: periodic_box(64, 1.0),
+        kernel: DeltaKernel::Linear2,
+        mechanics: Mechanics { kappa: 0.03, kappa_p: 1.0, kappa_a: 0.01 },
+        repulsion: NO_REPULSION,
+    };
+    let m = Membrane::from_nodes(ellipse_nodes(12.0, 0.9, 1.0, [32.0, 32.0], 0.3));
+    let mut s = Suspension::<f64>::new(cfg, vec![m], FluidInit::Rest).unwrap();
+    for _ in 0..1000 {
+        s.step();
+    }
+    let u = s.fluid().max_speed();
+    assert!(u < 2e-3, "max |u| = {u:e}");
 }

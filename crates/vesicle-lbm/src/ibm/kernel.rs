@@ -80,7 +80,12 @@ impl DeltaKernel {
                 let f = x.floor();
                 let r = x - f;
                 let q = (1.0 + 4.0 * r * (1.0 - r)).sqrt();
-                let w = [(3.0 - 2.0 * r - q) / 8.0, (3.0 - 2.0 * r + q) / 8.0, (1.0 + 2.0 * r + q) / 8.0, (1.0 + 2.0 * r - q) / 8.0];
+                let w = [
+                    (3.0 - 2.0 * r - q) / 8.0,
+                    (3.0 - 2.0 * r + q) / 8.0,
+                    (1.0 + 2.0 * r + q) / 8.0,
+                    (1.0 + 2.0 * r - q) / 8.0,
+                ];
                 (f as i64 - 1, w, 4)
             }
             DeltaKernel::Cosine4 => self.generic(x, x.floor() as i64 - 1, 4),
@@ -102,7 +107,8 @@ impl DeltaKernel {
 mod tests {
     use super::*;
 
-    const ALL: [DeltaKernel; 4] = [DeltaKernel::Peskin4, DeltaKernel::Peskin3, DeltaKernel::Linear2, DeltaKernel::Cosine4];
+    const ALL: [DeltaKernel; 4] =
+        [DeltaKernel::Peskin4, DeltaKernel::Peskin3, DeltaKernel::Linear2, DeltaKernel::Cosine4];
 
     fn offsets() -> impl Iterator<Item = f64> {
         (0..1000).map(|i| 3.0 + i as f64 / 1000.0)
