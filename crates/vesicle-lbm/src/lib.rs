@@ -14,6 +14,8 @@
 //! 4. interpolate the half-force velocity to the nodes and move them — `ibm::interpolate`;
 //! 5. refill the inside/outside flags — `flags` (scanline even–odd).
 #![warn(missing_docs)]
+// Index loops mirror the equations (q, k, j are the indices of the formulas).
+#![allow(clippy::needless_range_loop)]
 
 pub mod boundary;
 pub mod collision;
