@@ -29,6 +29,7 @@ pub mod lattice;
 pub mod membrane;
 pub mod observables;
 pub mod params;
+pub mod placement;
 pub mod precision;
 pub mod suspension;
 

@@ -19,6 +19,16 @@ pub const MACH_REJECT: f64 = 0.3;
 /// Above this Mach number a run carries a warning.
 pub const MACH_WARN: f64 = 0.1;
 
+/// Largest bending modulus κ and spring constant κ_P that were stable for each kernel in the
+/// measured map (docs/stability.md §1: stable in every row of that kernel).
+pub fn stiffness_limits(kernel: DeltaKernel) -> (f64, f64) {
+    match kernel {
+        DeltaKernel::Peskin4 | DeltaKernel::Cosine4 => (3.0, 10.0),
+        DeltaKernel::Peskin3 => (1.0, 3.0),
+        DeltaKernel::Linear2 => (0.1, 1.0),
+    }
+}
+
 /// Stop mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -413,6 +423,23 @@ impl Params {
             e.push(ParamError::new("phi", format!("rounds to N = 0 vesicles in a {lx}×{ly} channel")));
         }
         let area0 = self.swelling * PI * self.r0 * self.r0;
+        let kappa = eta0 * gamma * self.r0.powi(3) / self.ca;
+        let (kappa_max, kappa_p_max) = stiffness_limits(self.kernel);
+        if kappa > kappa_max {
+            e.push(ParamError::new(
+                "ca",
+                format!(
+                    "gives κ = η0γR0³/Ca = {kappa:.3}, above the stability limit {kappa_max} of kernel {} (docs/stability.md); raise ca",
+                    self.kernel.name()
+                ),
+            ));
+        }
+        if self.kappa_p > kappa_p_max {
+            e.push(ParamError::new(
+                "kappa_p",
+                format!("{} is above the stability limit {kappa_p_max} of kernel {} (docs/stability.md)", self.kappa_p, self.kernel.name()),
+            ));
+        }
         if !e.is_empty() {
             return Err(e);
         }
@@ -427,7 +454,7 @@ impl Params {
             lat_nu_out: nu_out,
             lat_eta0: eta0,
             lat_shear_rate: gamma,
-            lat_kappa: eta0 * gamma * self.r0.powi(3) / self.ca,
+            lat_kappa: kappa,
             lat_kappa_p: self.kappa_p,
             lat_kappa_a: self.kappa_a,
             lat_u_wall: u_wall,
@@ -457,6 +484,15 @@ impl Params {
             w.push(format!(
                 "BGK with tau_in = {:.2}: the interior viscosity is inaccurate at large τ (numerics.md §3.3); use collision = trt",
                 d.tau_in
+            ));
+        }
+        let (kappa_max, kappa_p_max) = stiffness_limits(self.kernel);
+        if d.lat_kappa > kappa_max / 3.0 || self.kappa_p > kappa_p_max / 3.0 {
+            w.push(format!(
+                "κ = {:.3} or κ_P = {} is within a factor 3 of the stability limit of {} (κ ≤ {kappa_max}, κ_P ≤ {kappa_p_max})",
+                d.lat_kappa,
+                self.kappa_p,
+                self.kernel.name()
             ));
         }
         if self.kernel == DeltaKernel::Cosine4 {
@@ -522,6 +558,8 @@ mod tests {
             (Params { r0: 400.0, confinement: 0.05, ..Params::default() }, "r0"),
             (Params { threads: 0, ..Params::default() }, "threads"),
             (Params { snapshots: vec![-1.0], ..Params::default() }, "snapshots[0]"),
+            (Params { kernel: DeltaKernel::Linear2, ..Params::default() }, "kappa_p"),
+            (Params { ca: 0.05, ..Params::default() }, "ca"),
         ];
         for (p, key) in cases {
             let e = p.derive().unwrap_err();
