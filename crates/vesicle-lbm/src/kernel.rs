@@ -17,6 +17,10 @@ use crate::field::Grid;
 use crate::lattice::d2q9::{CX, Q};
 use crate::precision::Real;
 
+/// The vector code path of this build's kernel (reported in provenance): the portable loop the
+/// compiler auto-vectorises for the build target.
+pub const SIMD_PATH: &str = "portable";
+
 /// Everything one row update reads.
 pub(crate) struct RowInputs<'a, T> {
     pub grid: Grid,

@@ -31,6 +31,7 @@ pub mod observables;
 pub mod params;
 pub mod placement;
 pub mod precision;
+pub mod simulation;
 pub mod suspension;
 
 pub use boundary::Boundary;
@@ -38,4 +39,6 @@ pub use collision::CollisionKind;
 pub use fluid::{Fluid, FluidConfig, FluidError, NodeInit, WallStress};
 pub use ibm::DeltaKernel;
 pub use membrane::{repulsion::Repulsion, Mechanics, Membrane};
+pub use params::Params;
+pub use simulation::{Checkpoint, CoreError, Observer, Outcome, Progress, RunResult, Simulation};
 pub use suspension::{FluidInit, Suspension, SuspensionConfig};

@@ -437,7 +437,11 @@ impl Params {
         if self.kappa_p > kappa_p_max {
             e.push(ParamError::new(
                 "kappa_p",
-                format!("{} is above the stability limit {kappa_p_max} of kernel {} (docs/stability.md)", self.kappa_p, self.kernel.name()),
+                format!(
+                    "{} is above the stability limit {kappa_p_max} of kernel {} (docs/stability.md)",
+                    self.kappa_p,
+                    self.kernel.name()
+                ),
             ));
         }
         if !e.is_empty() {

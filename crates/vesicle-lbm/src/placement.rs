@@ -72,7 +72,10 @@ pub fn place(p: &Params, d: &Derived) -> Result<Vec<Membrane>, ParamError> {
         if !fits(&nodes, c, &placed, d, axes) {
             return Err(ParamError::new(
                 "confinement",
-                format!("one vesicle of R0 = {} does not fit {GAP} lu away from both walls of a channel of Ly = {}", p.r0, d.ly),
+                format!(
+                    "one vesicle of R0 = {} does not fit {GAP} lu away from both walls of a channel of Ly = {}",
+                    p.r0, d.ly
+                ),
             ));
         }
         return Ok(vec![Membrane::from_nodes(nodes)]);

@@ -1,3 +1,4 @@
-//! Observables measured from the state: the inclination angle (more follow with the run layer).
+//! Observables measured from the state: inclination, regimes, statistics of the time series.
 pub mod inclination;
+pub mod regime;
 pub mod statistics;

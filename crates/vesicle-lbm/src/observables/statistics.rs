@@ -170,7 +170,8 @@ mod tests {
     fn dominant_period_of_a_noisy_sine() {
         let dt = 0.1;
         let noise = ar1(3000, 0.0, 7);
-        let x: Vec<f64> = (0..3000).map(|i| (2.0 * std::f64::consts::PI * i as f64 * dt / 12.5).sin() + 0.2 * noise[i]).collect();
+        let x: Vec<f64> =
+            (0..3000).map(|i| (2.0 * std::f64::consts::PI * i as f64 * dt / 12.5).sin() + 0.2 * noise[i]).collect();
         let p = dominant_period(&x, dt).unwrap();
         // 24 periods in the record: frequency resolution 1/300, refined by the parabola.
         assert!((p - 12.5).abs() < 0.2, "period {p}");
