@@ -515,7 +515,9 @@ impl<T: Real> Sim<T> {
             if obs.on_sample(&p).is_break() {
                 return Err(CoreError::Cancelled { step: self.state.step });
             }
-            if self.params.stop == StopMode::Converged && self.state.strain.len().is_multiple_of(check_every) && self.converged()
+            if self.params.stop == StopMode::Converged
+                && self.state.strain.len().is_multiple_of(check_every)
+                && self.converged()
             {
                 stopped_early = self.state.step < total;
                 break;

@@ -58,7 +58,8 @@ pub fn block_average(x: &[f64], min_block: usize) -> Option<BlockEstimate> {
 }
 
 /// The dominant period of `x` (sampled every `dt`), when the periodogram has a clear peak: at
-/// least two periods in the series and a peak power above 20× the median power. The series is
+/// least two periods in the series, a peak power above 20× the median power, and fluctuations
+/// above 1e-9 of the mean (not round-off). The series is
 /// decimated to at most 2048 samples first (the DFT here is O(n²)).
 pub fn dominant_period(x: &[f64], dt: f64) -> Option<f64> {
     let stride = x.len().div_ceil(2048).max(1);
@@ -68,6 +69,11 @@ pub fn dominant_period(x: &[f64], dt: f64) -> Option<f64> {
         return None;
     }
     let m = mean(&y);
+    // A signal flat to round-off (pure Couette) has no period, only bit noise.
+    let sd = (y.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n as f64).sqrt();
+    if sd <= 1e-9 * m.abs() {
+        return None;
+    }
     let power: Vec<f64> = (1..=n / 2)
         .map(|k| {
             let (mut re, mut im) = (0.0, 0.0);

@@ -1,34 +1,20 @@
-//! The command line (DESIGN.md §5): one binary, subcommands.
+//! `rheosweep bench …`.
 use crate::bench::kernel::{measure, KernelCase, KernelResult};
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Subcommand};
 use std::process::ExitCode;
 use vesicle_lbm::CollisionKind;
 
-#[derive(Parser)]
-#[command(name = "rheosweep", version, about = "Viscosity of 2D vesicle suspensions: simulations and parameter sweeps")]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
+/// Benchmarks.
 #[derive(Subcommand)]
-enum Command {
-    /// Run the sweep server (HTTP API, dashboard, workers). Not implemented yet.
-    Serve,
-    /// Benchmarks.
-    #[command(subcommand)]
-    Bench(BenchCommand),
-}
-
-#[derive(Subcommand)]
-enum BenchCommand {
+pub enum BenchCommand {
     /// Fluid-only MLUPS in a periodic box. Without --nx/--ny: the matrix 200² and 1000²,
     /// TRT/BGK, f64/f32, 1 and 2 threads.
     Kernel(KernelArgs),
 }
 
+/// Arguments of `bench kernel`.
 #[derive(Args)]
-struct KernelArgs {
+pub struct KernelArgs {
     #[arg(long)]
     nx: Option<usize>,
     #[arg(long)]
@@ -54,33 +40,26 @@ fn collision(name: &str) -> CollisionKind {
     }
 }
 
-fn bench_kernel(a: &KernelArgs) -> anyhow::Result<()> {
+fn kernel(a: &KernelArgs) -> anyhow::Result<()> {
     let single = a.nx.is_some() || a.ny.is_some();
+    let case = |nx, ny, c: &str, p: &str, t| KernelCase {
+        nx,
+        ny,
+        collision: collision(c),
+        precision: p.to_string(),
+        threads: t,
+        min_seconds: a.seconds,
+    };
     let mut cases = Vec::new();
     if single {
         let nx = a.nx.or(a.ny).unwrap_or(200);
-        let ny = a.ny.unwrap_or(nx);
-        cases.push(KernelCase {
-            nx,
-            ny,
-            collision: collision(&a.collision),
-            precision: a.precision.clone(),
-            threads: a.threads,
-            min_seconds: a.seconds,
-        });
+        cases.push(case(nx, a.ny.unwrap_or(nx), &a.collision, &a.precision, a.threads));
     } else {
         for n in [200, 1000] {
             for c in ["trt", "bgk"] {
                 for p in ["f64", "f32"] {
                     for t in [1, 2] {
-                        cases.push(KernelCase {
-                            nx: n,
-                            ny: n,
-                            collision: collision(c),
-                            precision: p.into(),
-                            threads: t,
-                            min_seconds: a.seconds,
-                        });
+                        cases.push(case(n, n, c, p, t));
                     }
                 }
             }
@@ -110,17 +89,12 @@ fn bench_kernel(a: &KernelArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Entry point of the binary.
-pub fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Serve => {
-            eprintln!("rheosweep serve: the server is not implemented yet (issue \"The sweep service, core\")");
-            return ExitCode::from(1);
-        }
-        Command::Bench(BenchCommand::Kernel(a)) => bench_kernel(&a),
+/// Runs a bench subcommand.
+pub fn main(b: BenchCommand) -> ExitCode {
+    let r = match b {
+        BenchCommand::Kernel(a) => kernel(&a),
     };
-    match result {
+    match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
