@@ -6,6 +6,39 @@ use std::path::Path;
 use vesicle_lbm::params::{ParamError, KEYS};
 use vesicle_lbm::Params;
 
+/// How an input is wrong: a wrong type is a malformed request (HTTP 400), a bad value or an
+/// unknown key an invalid one (HTTP 422).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    /// Wrong JSON type or unparsable.
+    Malformed,
+    /// Out of range, unknown, or impossible.
+    Invalid,
+}
+
+/// An input error naming its field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    /// Dotted path of the field (`base.lambda`, `axes.ca[2]`).
+    pub field: String,
+    /// What is wrong, with the limit.
+    pub message: String,
+    /// Malformed or invalid.
+    pub fault: Fault,
+}
+
+impl FieldError {
+    /// A new error.
+    pub fn new(field: &str, message: impl Into<String>, fault: Fault) -> Self {
+        FieldError { field: field.to_string(), message: message.into(), fault }
+    }
+
+    /// From a core range error, with a field prefix.
+    pub fn invalid(prefix: &str, e: ParamError) -> Self {
+        FieldError { field: format!("{prefix}{}", e.field), message: e.message, fault: Fault::Invalid }
+    }
+}
+
 /// Accuracy presets: the resolution (and precision) of points that do not set `r0`.
 /// Until the run-time-vs-error map of the issue "Speed" exists these are the fixed choices
 /// R0 = 10 / 15 / 20 (README "Accuracy").
@@ -48,12 +81,21 @@ impl Accuracy {
 
 /// Parses a parameter object. `prefix` is prepended to field names in errors (e.g. `base.`).
 pub fn params_from_map(map: &Map<String, Value>, prefix: &str) -> Result<Params, Vec<ParamError>> {
+    params_checked(map, prefix).map_err(|es| es.into_iter().map(|e| ParamError::new(&e.field, e.message)).collect())
+}
+
+/// As `params_from_map`, keeping whether each error is a type error or a bad value.
+pub fn params_checked(map: &Map<String, Value>, prefix: &str) -> Result<Params, Vec<FieldError>> {
     let mut errors = Vec::new();
     let mut good = Map::new();
     for (k, v) in map {
         let field = format!("{prefix}{k}");
         if !KEYS.contains(&k.as_str()) {
-            errors.push(ParamError::new(&field, format!("unknown parameter (known: {})", KEYS.join(", "))));
+            errors.push(FieldError::new(
+                &field,
+                format!("unknown parameter (known: {})", KEYS.join(", ")),
+                Fault::Invalid,
+            ));
             continue;
         }
         let mut one = Map::new();
@@ -62,13 +104,21 @@ pub fn params_from_map(map: &Map<String, Value>, prefix: &str) -> Result<Params,
             Ok(_) => {
                 good.insert(k.clone(), v.clone());
             }
-            Err(e) => errors.push(ParamError::new(&field, type_message(&e.to_string(), v))),
+            Err(e) => {
+                // An unknown variant of an enum key (collision = "mrt") is a bad value, not a type.
+                let fault = if v.is_string() && e.to_string().contains("unknown variant") {
+                    Fault::Invalid
+                } else {
+                    Fault::Malformed
+                };
+                errors.push(FieldError::new(&field, type_message(&e.to_string(), v), fault))
+            }
         }
     }
     // Range checks on the keys that parsed, so one answer lists every problem.
     let p: Params = serde_json::from_value(Value::Object(good))
-        .map_err(|e| vec![ParamError::new(prefix.trim_end_matches('.'), e.to_string())])?;
-    errors.extend(p.check().into_iter().map(|e| ParamError::new(&format!("{prefix}{}", e.field), e.message)));
+        .map_err(|e| vec![FieldError::new(prefix.trim_end_matches('.'), e.to_string(), Fault::Malformed)])?;
+    errors.extend(p.check().into_iter().map(|e| FieldError::invalid(prefix, e)));
     if errors.is_empty() {
         Ok(p)
     } else {

@@ -1,6 +1,14 @@
 //! rheosweep: the sweep service and CLI around the `vesicle-lbm` core.
+pub mod api;
 pub mod bench;
 pub mod cli;
+pub mod config;
 pub mod input;
 pub mod output;
 pub mod presets;
+pub mod queue;
+pub mod server;
+pub mod store;
+pub mod sweep;
+pub mod time;
+pub mod worker;

@@ -1,6 +1,7 @@
 //! The command line (DESIGN.md §5): one binary, subcommands.
 mod bench;
 pub mod run;
+pub mod serve;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -14,8 +15,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the sweep server (HTTP API, dashboard, workers). Not implemented yet.
-    Serve,
+    /// Run the sweep server (HTTP API, workers) with its SQLite database.
+    Serve(serve::ServeArgs),
     /// Run one simulation (progress bar on stderr).
     Run(run::RunArgs),
     /// List the single-run presets of configs/presets/runs/.
@@ -37,10 +38,7 @@ fn presets() -> ExitCode {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Serve => {
-            eprintln!("rheosweep serve: the server is not implemented yet (issue \"The sweep service, core\")");
-            ExitCode::from(1)
-        }
+        Command::Serve(a) => serve::run(&a),
         Command::Run(a) => run::run(&a),
         Command::Presets => presets(),
         Command::Bench(b) => bench::main(b),

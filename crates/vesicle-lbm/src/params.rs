@@ -305,7 +305,6 @@ impl Params {
                 e.push(ParamError::new(k, format!("must be > 0, got {v}")));
             }
         };
-        positive("lambda", self.lambda, &mut e);
         positive("ca", self.ca, &mut e);
         positive("re", self.re, &mut e);
         positive("aspect", self.aspect, &mut e);

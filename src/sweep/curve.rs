@@ -1,0 +1,1 @@
+//! η(Λ) curves from a sweep's points (filled in by the API issue).
