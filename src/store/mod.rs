@@ -451,11 +451,11 @@ impl Store {
             return Ok(None);
         }
         sqlx::query(
-            "UPDATE jobs SET state = 'cancelled', owner = NULL, lease_until = NULL, finished_at = ? \
+            "UPDATE jobs SET state = 'cancelled', owner = NULL, lease_until = NULL, finished_at = ?1 \
              WHERE state IN ('queued', 'running') \
-             AND id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1) \
+             AND id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?2) \
              AND NOT EXISTS (SELECT 1 FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id \
-                             WHERE sj.job_id = jobs.id AND s.id <> ?1 AND s.cancelled = 0)",
+                             WHERE sj.job_id = jobs.id AND s.id <> ?2 AND s.cancelled = 0)",
         )
         .bind(now_rfc3339())
         .bind(sweep)
