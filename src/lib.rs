@@ -4,6 +4,7 @@ pub mod bench;
 pub mod cli;
 pub mod config;
 pub mod input;
+pub mod metrics;
 pub mod output;
 pub mod presets;
 pub mod queue;

@@ -44,10 +44,11 @@ impl App {
             })
         };
         let workers = cfg.worker_count();
-        let pool =
-            WorkerPool::start(workers, store.clone(), tokio::runtime::Handle::current(), cfg.clone(), &owner, runner)?;
+        let metrics = Arc::new(crate::metrics::Metrics::default());
+        let rt = tokio::runtime::Handle::current();
+        let pool = WorkerPool::start(workers, store.clone(), rt, cfg.clone(), &owner, runner, metrics.clone())?;
         tracing::info!(workers, owner = %owner, "workers started");
-        let state = AppState { store, cfg: Arc::new(cfg), wake: pool.wake() };
+        let state = AppState { store, cfg: Arc::new(cfg), wake: pool.wake(), metrics };
         Ok(App { state, pool, reaper })
     }
 

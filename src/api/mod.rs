@@ -1,22 +1,28 @@
 //! The HTTP API (DESIGN.md §5): module = resource, fn = verb. Errors are always
 //! `{"error": code, "message", "field"?, "errors"?}`; a 5xx never carries details (they go to
-//! the log).
+//! the log). The OpenAPI document is generated from the handlers' annotations and the typed
+//! bodies of `schema`.
 pub mod health;
 pub mod jobs;
+pub mod metrics;
+pub mod schema;
 pub mod sweeps;
 
 use crate::config::Config;
 use crate::input::{Fault, FieldError};
+use crate::metrics::Metrics;
 use crate::store::{Store, StoreError};
 use crate::sweep::Limits;
 use crate::worker::Wake;
-use axum::extract::DefaultBodyLimit;
+use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{HeaderMap, StatusCode};
+use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use serde_json::json;
 use std::sync::Arc;
+use utoipa::OpenApi;
 
 /// Shared state of the handlers.
 #[derive(Clone)]
@@ -27,6 +33,8 @@ pub struct AppState {
     pub cfg: Arc<Config>,
     /// Wakes idle workers after a submission.
     pub wake: Arc<Wake>,
+    /// Process counters.
+    pub metrics: Arc<Metrics>,
 }
 
 impl AppState {
@@ -97,10 +105,15 @@ impl ApiError {
     }
 }
 
+/// A 500 whose details go to the log only.
+pub fn internal(e: impl std::fmt::Display) -> ApiError {
+    tracing::error!("{e}");
+    ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "internal error")
+}
+
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
-        tracing::error!("store: {e}");
-        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", "internal error")
+        internal(format!("store: {e}"))
     }
 }
 
@@ -122,17 +135,76 @@ async fn not_found() -> ApiError {
     ApiError::new(StatusCode::NOT_FOUND, "not_found", "no such endpoint")
 }
 
+async fn count_status(State(m): State<Arc<Metrics>>, req: Request, next: Next) -> Response {
+    let resp = next.run(req).await;
+    m.count_response(resp.status().as_u16());
+    resp
+}
+
+/// The OpenAPI document of this API.
+#[derive(OpenApi)]
+#[openapi(
+    info(title = "rheosweep", description = "Parameter sweeps of 2D vesicle-suspension rheology (DESIGN.md §5)"),
+    paths(
+        health::get,
+        sweeps::post,
+        sweeps::list,
+        sweeps::get,
+        sweeps::delete,
+        sweeps::cancel,
+        sweeps::retry,
+        sweeps::curve,
+        jobs::get,
+        jobs::series,
+        jobs::snapshot
+    ),
+    components(schemas(
+        schema::ErrorBody,
+        schema::FieldErrorBody,
+        schema::SweepRequest,
+        schema::Health,
+        schema::SweepCreated,
+        schema::DryRun,
+        schema::DryRunPoint,
+        schema::CountsBody,
+        schema::SweepSummary,
+        schema::SweepList,
+        schema::SweepView,
+        schema::SweepCounts,
+        schema::Deleted,
+        schema::JobView,
+        schema::SeriesBody,
+        schema::OutlineBody,
+        schema::SnapshotBody,
+        crate::sweep::curve::Curve,
+        crate::sweep::curve::CurveSeries,
+        crate::sweep::curve::CurvePoint
+    ))
+)]
+pub struct ApiDoc;
+
+async fn openapi() -> Json<utoipa::openapi::OpenApi> {
+    Json(ApiDoc::openapi())
+}
+
 /// The application's routes.
 pub fn router(state: AppState) -> Router {
     let limit = state.cfg.max_body_bytes;
+    let metrics = state.metrics.clone();
     Router::new()
         .route("/health", get(health::get))
-        .route("/api/sweeps", post(sweeps::post))
-        .route("/api/sweeps/{id}", get(sweeps::get))
+        .route("/metrics", get(metrics::get))
+        .route("/api/openapi.json", get(openapi))
+        .route("/api/sweeps", post(sweeps::post).get(sweeps::list))
+        .route("/api/sweeps/{id}", get(sweeps::get).delete(sweeps::delete))
         .route("/api/sweeps/{id}/cancel", post(sweeps::cancel))
         .route("/api/sweeps/{id}/retry", post(sweeps::retry))
+        .route("/api/sweeps/{id}/curve", get(sweeps::curve))
         .route("/api/jobs/{id}", get(jobs::get))
+        .route("/api/jobs/{id}/series", get(jobs::series))
+        .route("/api/jobs/{id}/snapshot", get(jobs::snapshot))
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(limit))
+        .layer(middleware::from_fn_with_state(metrics, count_status))
         .with_state(state)
 }

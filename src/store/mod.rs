@@ -607,6 +607,149 @@ impl Store {
         Ok(sqlx::query("SELECT COUNT(*) FROM results WHERE job_id = ?").bind(id).fetch_one(&self.pool).await?.get(0))
     }
 
+    /// A page of sweeps, newest first, and the total count.
+    pub async fn list_sweeps(&self, limit: i64, offset: i64) -> Result<(Vec<SweepRow>, u64), StoreError> {
+        let total: i64 = sqlx::query("SELECT COUNT(*) FROM sweeps").fetch_one(&self.pool).await?.get(0);
+        let ids: Vec<String> = sqlx::query("SELECT id FROM sweeps ORDER BY created_at DESC, id LIMIT ? OFFSET ?")
+            .bind(limit)
+            .bind(offset)
+            .fetch_all(&self.pool)
+            .await?
+            .into_iter()
+            .map(|r| r.get(0))
+            .collect();
+        let mut rows = Vec::with_capacity(ids.len());
+        for id in ids {
+            if let Some(r) = self.sweep(&id).await? {
+                rows.push(r);
+            }
+        }
+        Ok((rows, total as u64))
+    }
+
+    /// Deletes a sweep and the jobs no other sweep uses (with their results, series, snapshots
+    /// and checkpoints; a running one's worker notices at its next heartbeat). None if unknown.
+    pub async fn delete_sweep(&self, id: &str) -> Result<Option<u64>, StoreError> {
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let orphans: Vec<String> = sqlx::query(
+            "SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1 \
+             AND job_id NOT IN (SELECT job_id FROM sweep_jobs WHERE sweep_id <> ?1)",
+        )
+        .bind(id)
+        .fetch_all(&mut *tx)
+        .await?
+        .into_iter()
+        .map(|r| r.get(0))
+        .collect();
+        let n = sqlx::query("DELETE FROM sweeps WHERE id = ?").bind(id).execute(&mut *tx).await?.rows_affected();
+        if n == 0 {
+            return Ok(None);
+        }
+        for j in &orphans {
+            sqlx::query("DELETE FROM jobs WHERE id = ?").bind(j).execute(&mut *tx).await?;
+        }
+        tx.commit().await?;
+        Ok(Some(orphans.len() as u64))
+    }
+
+    /// (point index, job id, state, result) of every job of a sweep, in point order.
+    pub async fn sweep_points(&self, id: &str) -> Result<Vec<(usize, String, String, Option<Value>)>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT sj.point, j.id, j.state, r.result FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id \
+             LEFT JOIN results r ON r.job_id = j.id WHERE sj.sweep_id = ? ORDER BY sj.point",
+        )
+        .bind(id)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.into_iter()
+            .map(|r| {
+                let result: Option<String> = r.get(3);
+                Ok((
+                    r.get::<i64, _>(0) as usize,
+                    r.get(1),
+                    r.get(2),
+                    result.map(|t| serde_json::from_str(&t)).transpose()?,
+                ))
+            })
+            .collect()
+    }
+
+    /// States of the given jobs that exist.
+    pub async fn states(&self, ids: &[String]) -> Result<Vec<JobState>, StoreError> {
+        let mut out = Vec::new();
+        for id in ids {
+            if let Some(r) =
+                sqlx::query("SELECT state FROM jobs WHERE id = ?").bind(id).fetch_optional(&self.pool).await?
+            {
+                if let Some(s) = JobState::parse(&r.get::<String, _>(0)) {
+                    out.push(s);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// A job's time series (Series JSON).
+    pub async fn series(&self, id: &str) -> Result<Option<Value>, StoreError> {
+        let r = sqlx::query("SELECT series FROM series WHERE job_id = ?").bind(id).fetch_optional(&self.pool).await?;
+        r.map(|r| serde_json::from_str(&r.get::<String, _>(0)).map_err(StoreError::from)).transpose()
+    }
+
+    /// (index, strain) of a job's snapshots.
+    pub async fn snapshot_index(&self, id: &str) -> Result<Vec<(i64, f64)>, StoreError> {
+        Ok(sqlx::query("SELECT idx, strain FROM snapshots WHERE job_id = ? ORDER BY idx")
+            .bind(id)
+            .fetch_all(&self.pool)
+            .await?
+            .into_iter()
+            .map(|r| (r.get(0), r.get(1)))
+            .collect())
+    }
+
+    /// One snapshot (Snapshot JSON).
+    pub async fn snapshot(&self, id: &str, idx: i64) -> Result<Option<Value>, StoreError> {
+        let r = sqlx::query("SELECT snapshot FROM snapshots WHERE job_id = ? AND idx = ?")
+            .bind(id)
+            .bind(idx)
+            .fetch_optional(&self.pool)
+            .await?;
+        r.map(|r| serde_json::from_str(&r.get::<String, _>(0)).map_err(StoreError::from)).transpose()
+    }
+
+    /// Mean MLUPS of the latest 50 results (None before any), for cost estimates.
+    pub async fn measured_mlups(&self) -> Result<Option<f64>, StoreError> {
+        let r = sqlx::query(
+            "SELECT AVG(m) FROM (SELECT json_extract(result, '$.mlups') AS m FROM results \
+             WHERE json_extract(result, '$.mlups') > 0 ORDER BY created_at DESC LIMIT 50)",
+        )
+        .fetch_one(&self.pool)
+        .await?;
+        Ok(r.get::<Option<f64>, _>(0))
+    }
+
+    /// Jobs by state over the whole database.
+    pub async fn global_counts(&self) -> Result<Counts, StoreError> {
+        let rows = sqlx::query("SELECT state, COUNT(*) FROM jobs GROUP BY state").fetch_all(&self.pool).await?;
+        let mut c = Counts::default();
+        for r in rows {
+            if let Some(s) = JobState::parse(&r.get::<String, _>(0)) {
+                c.add(s, r.get::<i64, _>(1) as u64);
+            }
+        }
+        Ok(c)
+    }
+
+    /// Lattice updates of all succeeded jobs and their wall seconds (for a throughput gauge).
+    pub async fn done_work(&self) -> Result<(f64, f64), StoreError> {
+        let r = sqlx::query(
+            "SELECT COALESCE(SUM(j.cost), 0), COALESCE(SUM(json_extract(r.result, '$.wall_seconds')), 0) \
+             FROM jobs j JOIN results r ON r.job_id = j.id",
+        )
+        .fetch_one(&self.pool)
+        .await?;
+        Ok((r.get(0), r.get(1)))
+    }
+
     /// The error object for an unstable run.
     pub fn unstable_error(reason: &str, step: u64, message: &str) -> Value {
         json!({"error": "unstable", "reason": reason, "step": step, "message": message})

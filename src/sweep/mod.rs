@@ -196,6 +196,27 @@ pub fn job_id(identity: &str) -> Uuid {
     Uuid::new_v5(&JOB_NAMESPACE, identity.as_bytes())
 }
 
+/// Indices along each axis of point `index` (row-major: the last axis varies fastest).
+fn axis_indices(lens: &[usize], index: usize) -> Vec<usize> {
+    let mut rem = index;
+    let mut idx = vec![0; lens.len()];
+    for (a, &n) in lens.iter().enumerate().rev() {
+        idx[a] = rem % n.max(1);
+        rem /= n.max(1);
+    }
+    idx
+}
+
+/// The axis values of point `index` of a sweep whose axes are `axes` (as stored).
+pub fn coords_of(axes: &Map<String, Value>, index: usize) -> Map<String, Value> {
+    let lens: Vec<usize> = axes.values().map(|v| v.as_array().map_or(1, |a| a.len())).collect();
+    let idx = axis_indices(&lens, index);
+    axes.iter()
+        .zip(idx)
+        .map(|((k, v), i)| (k.clone(), v.as_array().and_then(|a| a.get(i)).cloned().unwrap_or(Value::Null)))
+        .collect()
+}
+
 /// Every point of the sweep, validated (values, derived limits, placement).
 pub fn expand(spec: &SweepSpec, limits: &Limits) -> Result<Vec<Point>, Vec<FieldError>> {
     let mut points = Vec::new();
@@ -205,13 +226,8 @@ pub fn expand(spec: &SweepSpec, limits: &Limits) -> Result<Vec<Point>, Vec<Field
         if errors.len() >= MAX_REPORTED {
             break;
         }
-        // Row-major: the last axis varies fastest.
-        let mut rem = index;
-        let mut idx = vec![0; spec.axes.len()];
-        for (a, (_, vals)) in spec.axes.iter().enumerate().rev() {
-            idx[a] = rem % vals.len();
-            rem /= vals.len();
-        }
+        let lens: Vec<usize> = spec.axes.iter().map(|(_, v)| v.len()).collect();
+        let idx = axis_indices(&lens, index);
         let mut map = spec.base.clone();
         let mut coords = Map::new();
         for (a, (k, vals)) in spec.axes.iter().enumerate() {
@@ -300,6 +316,11 @@ mod tests {
         // Keys are sorted (ca, lambda): lambda varies fastest.
         assert_eq!(pts[1].coords["lambda"], json!(2));
         assert_eq!(pts[3].coords["ca"], json!(10));
+        // The stored axes give back the same coordinates.
+        let stored = json!({"lambda": [1, 2, 4], "ca": [1, 10]});
+        for p in &pts {
+            assert_eq!(coords_of(stored.as_object().unwrap(), p.index), p.coords);
+        }
         // phi = 2.5 % and n_vesicles = 1 are the same job; threads do not matter.
         let a = expand(&parse_spec(&json!({"base": {"r0": 10, "phi": 0.0251}}), &LIMITS).unwrap(), &LIMITS).unwrap();
         let b =

@@ -4,6 +4,7 @@
 //! `checkpoint_every_s`, stops within one sample when its job was cancelled or its lease lost,
 //! and on shutdown checkpoints, releases the job and exits. Panics fail that job only.
 use crate::config::Config;
+use crate::metrics::Metrics;
 use crate::store::{Claimed, Store};
 use serde_json::json;
 use std::ops::ControlFlow;
@@ -113,6 +114,9 @@ pub struct JobObserver {
     progress_every: Duration,
     checkpoint_every: Duration,
     shutdown: Arc<AtomicBool>,
+    metrics: Arc<Metrics>,
+    cells: u64,
+    last_step: u64,
     last_beat: Instant,
     last_checkpoint: Instant,
     checkpointed_for_shutdown: bool,
@@ -131,6 +135,8 @@ impl Observer for JobObserver {
         }
         if self.last_beat.elapsed() >= self.progress_every {
             self.last_beat = Instant::now();
+            self.metrics.add_updates(p.step.saturating_sub(self.last_step) * self.cells);
+            self.last_step = p.step;
             let beat = self.rt.block_on(self.store.heartbeat(
                 &self.job,
                 &self.owner,
@@ -188,6 +194,7 @@ struct WorkerContext {
     runner: Arc<dyn Runner>,
     shutdown: Arc<AtomicBool>,
     wake: Arc<Wake>,
+    metrics: Arc<Metrics>,
 }
 
 impl WorkerPool {
@@ -199,10 +206,11 @@ impl WorkerPool {
         cfg: Config,
         owner: &str,
         runner: Arc<dyn Runner>,
+        metrics: Arc<Metrics>,
     ) -> std::io::Result<WorkerPool> {
         let shutdown = Arc::new(AtomicBool::new(false));
         let wake = Arc::new(Wake::default());
-        let ctx = WorkerContext { store, rt, cfg, runner, shutdown: shutdown.clone(), wake: wake.clone() };
+        let ctx = WorkerContext { store, rt, cfg, runner, shutdown: shutdown.clone(), wake: wake.clone(), metrics };
         let mut threads = Vec::with_capacity(n);
         for i in 0..n {
             let ctx = ctx.clone();
@@ -278,6 +286,8 @@ fn run_job(ctx: &WorkerContext, me: &str, job: Claimed) {
     if let Some(cp) = &checkpoint {
         tracing::info!(step = cp.state.step, "resuming from checkpoint");
     }
+    let cells = params.derive().map_or(0, |d| (d.lx * d.ly) as u64);
+    let first_step = checkpoint.as_ref().map_or(0, |c| c.state.step);
     let mut obs = JobObserver {
         store: ctx.store.clone(),
         rt: ctx.rt.clone(),
@@ -287,6 +297,9 @@ fn run_job(ctx: &WorkerContext, me: &str, job: Claimed) {
         progress_every: Duration::from_secs_f64(ctx.cfg.progress_every_s),
         checkpoint_every: Duration::from_secs_f64(ctx.cfg.checkpoint_every_s),
         shutdown: ctx.shutdown.clone(),
+        metrics: ctx.metrics.clone(),
+        cells,
+        last_step: first_step,
         last_beat: Instant::now(),
         last_checkpoint: Instant::now(),
         checkpointed_for_shutdown: false,
@@ -294,7 +307,10 @@ fn run_job(ctx: &WorkerContext, me: &str, job: Claimed) {
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| ctx.runner.run(params, checkpoint, &mut obs)));
     match outcome {
-        Ok(Ok(out)) => match ctx.rt.block_on(ctx.store.finish_success(&job.id, me, &out)) {
+        Ok(Ok(out)) => match {
+            ctx.metrics.add_updates(out.result.steps.saturating_sub(obs.last_step) * cells);
+            ctx.rt.block_on(ctx.store.finish_success(&job.id, me, &out))
+        } {
             Ok(true) => tracing::info!(steps = out.result.steps, seconds = out.result.wall_seconds, "succeeded"),
             Ok(false) => tracing::warn!("finish rejected: the job was cancelled or its lease lost"),
             Err(e) => tracing::error!("recording the result: {e}"),
