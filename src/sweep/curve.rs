@@ -91,6 +91,9 @@ fn state_rank(s: &str) -> u8 {
     }
 }
 
+/// A series being built: its fixed parameters and its (x, point) pairs.
+type Group<'a> = (Map<String, Value>, Vec<(f64, &'a PointInput)>);
+
 /// Builds the curve of `y` against `x`. `axes` are the sweep's axes, `base` its base.
 pub fn build(
     axes: &Map<String, Value>,
@@ -127,7 +130,7 @@ pub fn build(
         }
     }
     // Group by the fixed parameters (as canonical JSON text) and then by x.
-    let mut groups: BTreeMap<String, (Map<String, Value>, Vec<(f64, &PointInput)>)> = BTreeMap::new();
+    let mut groups: BTreeMap<String, Group> = BTreeMap::new();
     for p in points {
         let mut fixed = base.clone();
         for (k, v) in &p.coords {

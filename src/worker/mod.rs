@@ -256,6 +256,15 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "panic".into())
 }
 
+/// Records a success (fenced).
+fn finish(ctx: &WorkerContext, me: &str, id: &str, out: &Outcome) {
+    match ctx.rt.block_on(ctx.store.finish_success(id, me, out)) {
+        Ok(true) => tracing::info!(steps = out.result.steps, seconds = out.result.wall_seconds, "succeeded"),
+        Ok(false) => tracing::warn!("finish rejected: the job was cancelled or its lease lost"),
+        Err(e) => tracing::error!("recording the result: {e}"),
+    }
+}
+
 fn run_job(ctx: &WorkerContext, me: &str, job: Claimed) {
     let span = tracing::info_span!("job", id = %job.id, attempt = job.attempt);
     let _g = span.enter();
@@ -307,14 +316,10 @@ fn run_job(ctx: &WorkerContext, me: &str, job: Claimed) {
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| ctx.runner.run(params, checkpoint, &mut obs)));
     match outcome {
-        Ok(Ok(out)) => match {
+        Ok(Ok(out)) => {
             ctx.metrics.add_updates(out.result.steps.saturating_sub(obs.last_step) * cells);
-            ctx.rt.block_on(ctx.store.finish_success(&job.id, me, &out))
-        } {
-            Ok(true) => tracing::info!(steps = out.result.steps, seconds = out.result.wall_seconds, "succeeded"),
-            Ok(false) => tracing::warn!("finish rejected: the job was cancelled or its lease lost"),
-            Err(e) => tracing::error!("recording the result: {e}"),
-        },
+            finish(ctx, me, &job.id, &out)
+        }
         Ok(Err(CoreError::Cancelled { step })) => match obs.stop {
             Stop::Shutdown => match ctx.rt.block_on(ctx.store.release(&job.id, me)) {
                 Ok(_) => tracing::info!(step, "released at shutdown (checkpointed)"),
