@@ -153,7 +153,7 @@ fn pagination_delete_and_limits() {
 /// and the JSON types of typed properties (objects recurse, `$ref`s resolve).
 fn conforms(value: &Value, schema: &Value, doc: &Value, path: &str) -> Result<(), String> {
     let schema = match schema.get("$ref").and_then(|r| r.as_str()) {
-        Some(r) => doc.pointer(&r.trim_start_matches('#').to_string()).ok_or(format!("{path}: unresolved {r}"))?,
+        Some(r) => doc.pointer(r.trim_start_matches('#')).ok_or(format!("{path}: unresolved {r}"))?,
         None => schema,
     };
     if let Some(any) = schema.get("oneOf").or_else(|| schema.get("anyOf")).and_then(|a| a.as_array()) {
