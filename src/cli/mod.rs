@@ -2,6 +2,7 @@
 mod bench;
 pub mod run;
 pub mod serve;
+pub mod sweep;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,6 +20,8 @@ enum Command {
     Serve(serve::ServeArgs),
     /// Run one simulation (progress bar on stderr).
     Run(run::RunArgs),
+    /// Client of a running server: submit, status, curve, cancel.
+    Sweep(sweep::SweepArgs),
     /// List the single-run presets of configs/presets/runs/.
     Presets,
     /// Benchmarks.
@@ -41,6 +44,7 @@ pub fn main() -> ExitCode {
         Command::Serve(a) => serve::run(&a),
         Command::Run(a) => run::run(&a),
         Command::Presets => presets(),
+        Command::Sweep(a) => sweep::run(&a),
         Command::Bench(b) => bench::main(b),
     }
 }
