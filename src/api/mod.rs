@@ -7,6 +7,7 @@ pub mod jobs;
 pub mod metrics;
 pub mod schema;
 pub mod sweeps;
+pub mod web;
 
 use crate::config::Config;
 use crate::input::{Fault, FieldError};
@@ -191,7 +192,11 @@ async fn openapi() -> Json<utoipa::openapi::OpenApi> {
 pub fn router(state: AppState) -> Router {
     let limit = state.cfg.max_body_bytes;
     let metrics = state.metrics.clone();
-    Router::new()
+    let mut r = Router::new();
+    for (i, (path, _, _)) in web::FILES.iter().enumerate() {
+        r = r.route(path, get(web::file(i)));
+    }
+    r
         .route("/health", get(health::get))
         .route("/metrics", get(metrics::get))
         .route("/api/openapi.json", get(openapi))
