@@ -196,8 +196,7 @@ pub fn router(state: AppState) -> Router {
     for (i, (path, _, _)) in web::FILES.iter().enumerate() {
         r = r.route(path, get(web::file(i)));
     }
-    r
-        .route("/health", get(health::get))
+    r.route("/health", get(health::get))
         .route("/metrics", get(metrics::get))
         .route("/api/openapi.json", get(openapi))
         .route("/api/sweeps", post(sweeps::post).get(sweeps::list))

@@ -14,13 +14,19 @@ pub const FILES: &[(&str, &str, &[u8])] = &[
         "text/javascript; charset=utf-8",
         include_bytes!("../../web/vendor/chart.js-4.6.3/chart.umd.min.js"),
     ),
-    ("/vendor/chart.js-4.6.3/LICENSE.md", "text/markdown; charset=utf-8", include_bytes!("../../web/vendor/chart.js-4.6.3/LICENSE.md")),
+    (
+        "/vendor/chart.js-4.6.3/LICENSE.md",
+        "text/markdown; charset=utf-8",
+        include_bytes!("../../web/vendor/chart.js-4.6.3/LICENSE.md"),
+    ),
 ];
 
 /// A handler serving one embedded file.
 pub fn file(index: usize) -> impl Fn() -> std::future::Ready<axum::response::Response> + Clone + Send + 'static {
     move || {
         let (_, ctype, bytes) = FILES[index];
-        std::future::ready(([(header::CONTENT_TYPE, ctype), (header::CACHE_CONTROL, "no-cache")], bytes).into_response())
+        std::future::ready(
+            ([(header::CONTENT_TYPE, ctype), (header::CACHE_CONTROL, "no-cache")], bytes).into_response(),
+        )
     }
 }

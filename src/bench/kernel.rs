@@ -23,6 +23,8 @@ pub struct KernelResult {
     pub wall_seconds: f64,
     /// Million lattice updates per second.
     pub mlups: f64,
+    /// Kernel path measured.
+    pub simd: String,
 }
 
 /// What to measure.
@@ -40,6 +42,8 @@ pub struct KernelCase {
     pub threads: usize,
     /// Minimum timed wall time in seconds (steps are added until it is reached).
     pub min_seconds: f64,
+    /// Kernel path (None: the fastest this CPU has).
+    pub path: Option<vesicle_lbm::KernelPath>,
 }
 
 /// Times one case: warm-up, then batches of steps until `min_seconds` have passed.
@@ -63,6 +67,9 @@ fn measure_typed<T: Real>(case: &KernelCase) -> anyhow::Result<KernelResult> {
         threads: case.threads,
     };
     let mut fluid = Fluid::<T>::new(cfg)?;
+    if let Some(p) = case.path {
+        fluid.set_kernel_path(p)?;
+    }
     fluid.init_with(|x, y| vesicle_lbm::NodeInit {
         rho: 1.0,
         u: [0.01 * ((y as f64) * 0.1).sin(), 0.01 * ((x as f64) * 0.1).cos()],
@@ -96,5 +103,6 @@ fn measure_typed<T: Real>(case: &KernelCase) -> anyhow::Result<KernelResult> {
         steps,
         wall_seconds: wall,
         mlups: cells * steps as f64 / wall / 1e6,
+        simd: fluid.kernel_path().name().to_string(),
     })
 }

@@ -31,6 +31,9 @@ pub struct KernelArgs {
     /// Print JSON (one object for one case, an array for the matrix).
     #[arg(long)]
     json: bool,
+    /// Kernel path: reference, portable, avx2, avx512 (default: the fastest available).
+    #[arg(long, value_parser = ["reference", "portable", "avx2", "avx512"])]
+    simd: Option<String>,
 }
 
 fn collision(name: &str) -> CollisionKind {
@@ -42,7 +45,14 @@ fn collision(name: &str) -> CollisionKind {
 
 fn kernel(a: &KernelArgs) -> anyhow::Result<()> {
     let single = a.nx.is_some() || a.ny.is_some();
+    let path = a.simd.as_deref().map(|s| match s {
+        "reference" => vesicle_lbm::KernelPath::Reference,
+        "portable" => vesicle_lbm::KernelPath::Portable,
+        "avx2" => vesicle_lbm::KernelPath::Avx2,
+        _ => vesicle_lbm::KernelPath::Avx512,
+    });
     let case = |nx, ny, c: &str, p: &str, t| KernelCase {
+        path,
         nx,
         ny,
         collision: collision(c),
@@ -67,14 +77,17 @@ fn kernel(a: &KernelArgs) -> anyhow::Result<()> {
     }
     let mut results: Vec<KernelResult> = Vec::new();
     if !a.json {
-        println!("{:>6} {:>6} {:>4} {:>4} {:>3} {:>9} {:>8}", "nx", "ny", "coll", "prec", "thr", "MLUPS", "wall s");
+        println!(
+            "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9} {:>8} {:>9}",
+            "nx", "ny", "coll", "prec", "thr", "MLUPS", "wall s", "simd"
+        );
     }
     for c in &cases {
         let r = measure(c)?;
         if !a.json {
             println!(
-                "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9.1} {:>8.2}",
-                r.nx, r.ny, r.collision, r.precision, r.threads, r.mlups, r.wall_seconds
+                "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9.1} {:>8.2} {:>9}",
+                r.nx, r.ny, r.collision, r.precision, r.threads, r.mlups, r.wall_seconds, r.simd
             );
         }
         results.push(r);

@@ -62,6 +62,20 @@ impl Grid {
     pub fn wrap_x(&self, x: i64) -> usize {
         x.rem_euclid(self.nx as i64) as usize
     }
+
+    /// x wrapped into 0..nx for x in −nx..2·nx (one period off at most): a compare instead of
+    /// the integer division of `wrap_x`, for the kernel's edge columns.
+    #[inline(always)]
+    pub fn wrap_x_near(&self, x: i64) -> usize {
+        let n = self.nx as i64;
+        (if x < 0 {
+            x + n
+        } else if x >= n {
+            x - n
+        } else {
+            x
+        }) as usize
+    }
 }
 
 #[cfg(test)]

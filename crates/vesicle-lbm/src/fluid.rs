@@ -9,7 +9,7 @@ use crate::collision::trt::Trt;
 use crate::collision::{Collide, CollisionKind, Rates};
 use crate::field::Grid;
 use crate::forcing::ForceField;
-use crate::kernel::{update_row, RowInputs};
+use crate::kernel::{dispatch, KernelPath, RowInputs};
 use crate::lattice::d2q9::{CX, CY, Q, W};
 use crate::precision::Real;
 use rayon::prelude::*;
@@ -39,6 +39,9 @@ pub enum FluidError {
     /// The TRT magic parameter must be positive and finite.
     #[error("trt_magic = {0} must be finite and > 0")]
     InvalidMagic(f64),
+    /// The requested kernel path needs a CPU feature this machine lacks.
+    #[error("kernel path {0} is not supported by this CPU")]
+    UnsupportedKernel(&'static str),
     /// The job's thread pool could not be built.
     #[error("could not build a thread pool of {threads} threads: {message}")]
     ThreadPool {
@@ -117,6 +120,7 @@ pub struct Fluid<T: Real> {
     vel_memo: Vec<(u64, f64, f64)>,
     row_momentum: Vec<f64>,
     pool: Option<rayon::ThreadPool>,
+    path: KernelPath,
     steps: u64,
 }
 
@@ -166,8 +170,33 @@ impl<T: Real> Fluid<T> {
             vel_memo: vec![(u64::MAX, 0.0, 0.0); grid.cells()],
             row_momentum: vec![0.0; ny],
             pool,
+            path: KernelPath::detect(),
             steps: 0,
         })
+    }
+
+    /// The kernel implementation in use (detected at construction: the fastest this CPU has).
+    pub fn kernel_path(&self) -> KernelPath {
+        self.path
+    }
+
+    /// Chooses the kernel implementation (the reference path for equivalence tests, or a
+    /// narrower instruction set for benchmarks). Rejects a path this CPU cannot run.
+    pub fn set_kernel_path(&mut self, path: KernelPath) -> Result<(), FluidError> {
+        let ok = match path {
+            KernelPath::Reference | KernelPath::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx2 => std::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        };
+        if !ok {
+            return Err(FluidError::UnsupportedKernel(path.name()));
+        }
+        self.path = path;
+        Ok(())
     }
 
     /// The grid.
@@ -335,6 +364,7 @@ impl<T: Real> Fluid<T> {
         let has_body = self.cfg.lat_body_force != [0.0, 0.0];
         let (src, links, inside, force) = (&self.f, &self.links, &self.inside, &self.force);
         let (rates_out, rates_in) = (&self.rates_out, &self.rates_in);
+        let path = self.path;
         let row = |y: usize, out: &mut [T]| -> f64 {
             let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
             let inp = RowInputs {
@@ -349,9 +379,9 @@ impl<T: Real> Fluid<T> {
                 rates_in,
             };
             if has_body || force.active[y] {
-                update_row::<T, C, true, CONTRAST>(&inp, out)
+                dispatch::<T, C, true, CONTRAST>(path, &inp, out)
             } else {
-                update_row::<T, C, false, CONTRAST>(&inp, out)
+                dispatch::<T, C, false, CONTRAST>(path, &inp, out)
             }
         };
         match &self.pool {

@@ -38,6 +38,7 @@ pub use boundary::Boundary;
 pub use collision::CollisionKind;
 pub use fluid::{Fluid, FluidConfig, FluidError, NodeInit, WallStress};
 pub use ibm::DeltaKernel;
+pub use kernel::KernelPath;
 pub use membrane::{repulsion::Repulsion, Mechanics, Membrane};
 pub use params::Params;
 pub use simulation::{Checkpoint, CoreError, Observer, Outcome, Progress, RunResult, Simulation};

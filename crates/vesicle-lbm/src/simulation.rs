@@ -821,7 +821,7 @@ impl<T: Real> Sim<T> {
             provenance: Provenance {
                 core_version: CORE_VERSION.to_string(),
                 git_commit: env!("VESICLE_LBM_GIT_COMMIT").to_string(),
-                simd: crate::kernel::SIMD_PATH.to_string(),
+                simd: self.susp.fluid().kernel_path().name().to_string(),
                 collision: self.params.collision_kind().name().to_string(),
                 kernel: self.params.kernel.name().to_string(),
                 precision: self.params.precision.name().to_string(),

@@ -4,10 +4,10 @@
 //!
 //! Kept because the study used it; at large τ it is inaccurate (numerics.md §3.3), which the
 //! Poiseuille test documents.
-use super::equilibrium::moments;
+use super::equilibrium::{c_dot, moments};
 use super::{Collide, Rates};
 use crate::forcing::guo;
-use crate::lattice::d2q9::{CX, CY, Q, W};
+use crate::lattice::d2q9::{Q, W};
 use crate::precision::Real;
 
 /// The BGK operator.
@@ -25,12 +25,11 @@ impl Collide for Bgk {
         let uf = if FORCED { ux * fx + uy * fy } else { T::ZERO };
         for q in 0..Q {
             let w = T::from_f64(W[q]);
-            let (cx, cy) = (T::from_f64(CX[q] as f64), T::from_f64(CY[q] as f64));
-            let cu = cx * ux + cy * uy;
+            let cu = c_dot(q, ux, uy);
             let eq = w * (drho + rho * (c3 * cu + c4_5 * cu * cu - c1_5 * usq));
             let mut d = r.plus * (eq - h[q]);
             if FORCED {
-                let cf = cx * fx + cy * fy;
+                let cf = c_dot(q, fx, fy);
                 let (sp, sm) = guo::source_pair(w, cu, cf, uf);
                 d += r.force_plus * (sp + sm);
             }

@@ -22,3 +22,35 @@ pub fn equilibrium_shifted(q: usize, drho: f64, ux: f64, uy: f64) -> f64 {
     let cu = CX[q] as f64 * ux + CY[q] as f64 * uy;
     W[q] * (drho + rho * (3.0 * cu + 4.5 * cu * cu - 1.5 * (ux * ux + uy * uy)))
 }
+
+/// c_q·(ax, ay) for the D2Q9 ordering, written out: multiplying by the components 0 and ±1
+/// would cost real operations (x·0 cannot be folded under IEEE rules: it may be −0 or NaN), and
+/// these products sit in the innermost loop.
+#[inline(always)]
+pub fn c_dot<T: Real>(q: usize, ax: T, ay: T) -> T {
+    match q {
+        0 => T::ZERO,
+        1 => ax,
+        2 => ay,
+        3 => -ax,
+        4 => -ay,
+        5 => ax + ay,
+        6 => ay - ax,
+        7 => -(ax + ay),
+        _ => ax - ay,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn c_dot_is_the_dot_product_with_the_lattice_velocity() {
+        let (ax, ay) = (0.3f64, -1.7f64);
+        for q in 0..Q {
+            let exact = CX[q] as f64 * ax + CY[q] as f64 * ay;
+            assert_eq!(c_dot(q, ax, ay), exact, "q = {q}");
+        }
+    }
+}

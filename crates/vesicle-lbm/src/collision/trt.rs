@@ -4,10 +4,10 @@
 //!
 //! with h^± = (h_i ± h_ī)/2 over the pairs of `d2q9::PAIRS`, h^{eq+} = w(δρ + ρ(4.5(c·u)² − 1.5u²)),
 //! h^{eq−} = 3wρ c·u, S^+ = w(9(c·u)(c·F) − 3u·F), S^− = 3w c·F (Guo's source split by parity).
-use super::equilibrium::moments;
+use super::equilibrium::{c_dot, moments};
 use super::{Collide, Rates};
 use crate::forcing::guo;
-use crate::lattice::d2q9::{CX, CY, PAIRS, Q, W};
+use crate::lattice::d2q9::{PAIRS, Q, W};
 use crate::precision::Real;
 
 /// The TRT operator.
@@ -36,8 +36,7 @@ impl Collide for Trt {
 
         for (i, j) in PAIRS {
             let w = T::from_f64(W[i]);
-            let (cx, cy) = (T::from_f64(CX[i] as f64), T::from_f64(CY[i] as f64));
-            let cu = cx * ux + cy * uy;
+            let cu = c_dot(i, ux, uy);
             let eqp = w * (drho + rho * (c4_5 * cu * cu - c1_5 * usq));
             let eqm = w * c3 * rho * cu;
             let hp = half * (h[i] + h[j]);
@@ -45,7 +44,7 @@ impl Collide for Trt {
             let mut dp = r.plus * (eqp - hp);
             let mut dm = r.minus * (eqm - hm);
             if FORCED {
-                let cf = cx * fx + cy * fy;
+                let cf = c_dot(i, fx, fy);
                 let (sp, sm) = guo::source_pair(w, cu, cf, uf);
                 dp += r.force_plus * sp;
                 dm += r.force_minus * sm;

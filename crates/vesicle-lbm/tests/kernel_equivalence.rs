@@ -1,0 +1,71 @@
+//! Every fast kernel path equals the reference node-by-node path cell by cell, to the last bit
+//! (waLBerla's SweepEquivalenceTest idea): f64 and f32, TRT and BGK, with walls, a body force,
+//! a force field on some rows, and a two-viscosity region.
+use vesicle_lbm::precision::Real;
+use vesicle_lbm::{Boundary, CollisionKind, Fluid, FluidConfig, KernelPath, NodeInit};
+
+fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize) -> Option<Vec<T>> {
+    let cfg = FluidConfig {
+        nx,
+        ny: 23,
+        boundary: Boundary::Channel { lat_u_wall: 0.05 },
+        collision,
+        tau_out: 0.9,
+        tau_in: 4.0,
+        lat_body_force: [2e-6, -1e-6],
+        threads: 1,
+    };
+    let mut f = Fluid::<T>::new(cfg).unwrap();
+    f.set_kernel_path(path).ok()?;
+    let g = f.grid();
+    for y in 6..15 {
+        for x in 3..(nx / 2) {
+            f.inside_mut()[g.cell(x, y)] = 1;
+        }
+    }
+    f.flags_changed();
+    f.init_with(|x, y| NodeInit {
+        rho: 1.0 + 1e-3 * ((x * 7 + y * 3) as f64).sin(),
+        u: [0.02 * ((y as f64) * 0.3).sin(), 0.01 * ((x as f64) * 0.2).cos()],
+        grad: [[0.0; 2]; 2],
+    });
+    for step in 0..40 {
+        f.force_mut().clear();
+        for y in [4usize, 10, 11] {
+            for x in 0..nx {
+                f.force_mut().add(x, y, 1e-5 * ((x + step) as f64).sin(), -1e-5);
+            }
+        }
+        f.step();
+    }
+    Some(f.populations().to_vec())
+}
+
+fn check<T: Real + PartialEq>() {
+    // nx = 200 exercises full chunks and a remainder; 5 and 2 the edge-only and tiny cases.
+    for nx in [200usize, 5, 2] {
+        for collision in [CollisionKind::Trt { magic: 3.0 / 16.0 }, CollisionKind::Bgk] {
+            let reference = run::<T>(KernelPath::Reference, collision, nx).unwrap();
+            for path in [KernelPath::Portable, KernelPath::Avx2, KernelPath::Avx512] {
+                let Some(fast) = run::<T>(path, collision, nx) else { continue };
+                let diff = reference.iter().zip(&fast).position(|(a, b)| a != b);
+                assert!(
+                    diff.is_none(),
+                    "{} {collision:?} nx={nx} {}: first difference at {diff:?}",
+                    T::NAME,
+                    path.name()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn fast_paths_equal_the_reference_f64() {
+    check::<f64>();
+}
+
+#[test]
+fn fast_paths_equal_the_reference_f32() {
+    check::<f32>();
+}
