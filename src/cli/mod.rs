@@ -24,6 +24,12 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// List the single-run presets of configs/presets/runs/.
     Presets,
+    /// Check a running server's /health (exit 0 when healthy); for container health checks.
+    Health {
+        /// Server URL.
+        #[arg(long, env = "RHEOSWEEP_SERVER", default_value = "http://127.0.0.1:8080")]
+        server: String,
+    },
     /// Benchmarks.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -37,6 +43,29 @@ fn presets() -> ExitCode {
     ExitCode::SUCCESS
 }
 
+fn health(server: &str) -> ExitCode {
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .http_status_as_error(false)
+        .timeout_global(Some(std::time::Duration::from_secs(5)))
+        .build()
+        .into();
+    match agent.get(format!("{}/health", server.trim_end_matches('/'))).call() {
+        Ok(mut r) => {
+            let body = r.body_mut().read_to_string().unwrap_or_default();
+            println!("{body}");
+            if r.status().as_u16() == 200 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {server}: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
 /// Entry point of the binary.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -45,6 +74,7 @@ pub fn main() -> ExitCode {
         Command::Run(a) => run::run(&a),
         Command::Presets => presets(),
         Command::Sweep(a) => sweep::run(&a),
+        Command::Health { server } => health(&server),
         Command::Bench(b) => bench::main(b),
     }
 }
