@@ -9,11 +9,11 @@
 //!
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
-//! - `update_row`: the interior columns in chunks of `CHUNK` through a stack buffer
-//!   (gather → collide → write back). The compute loop then touches only local arrays, which the
-//!   compiler can prove free of aliasing and vectorises across x; with 18 slices in the loop it
-//!   could not (44 MLUPS scalar before this change, docs/performance.md). The two edge columns
-//!   take the wrapped path.
+//! - `update_row`: the interior columns in chunks of `CHUNK`: gather into a stack buffer, then
+//!   collide from it straight into the destination runs. The compute loop reads only a local
+//!   array, so the compiler can prove its stores do not alias its loads and vectorises across x;
+//!   with 18 heap slices in the loop it could not (44 MLUPS scalar before, docs/performance.md).
+//!   The two edge columns take the wrapped path.
 //!
 //! Both are equal to the last bit (no fused multiply-add is generated without fast-math), which
 //! `tests/kernel_equivalence.rs` checks cell by cell. `dispatch` picks AVX-512, AVX2 or the
@@ -27,7 +27,8 @@ use crate::field::Grid;
 use crate::lattice::d2q9::{CX, Q};
 use crate::precision::Real;
 
-/// Nodes per chunk of the fast path (9 × 64 × 8 B = 4.6 kB of stack: stays in L1).
+/// Nodes per chunk of the fast path (9 × 32 × 8 B = 2.3 kB per staging buffer: stays in L1;
+/// 16, 32 and 64 measured within noise of each other).
 const CHUNK: usize = 32;
 
 /// Everything one row update reads.
@@ -162,13 +163,25 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
             fxb[..n].copy_from_slice(&inp.fx[start..start + n]);
             fyb[..n].copy_from_slice(&inp.fy[start..start + n]);
         }
-        collide_chunk::<T, C, FORCED, CONTRAST>(inp, &inb, &mut outb, &flags, &fxb, &fyb);
-        for q in 0..Q {
-            let at = q * nx + start;
-            if n == CHUNK {
-                let dst: &mut [T; CHUNK] = (&mut out[at..at + CHUNK]).try_into().expect("chunk");
-                *dst = outb[q];
-            } else {
+        if n == CHUNK {
+            // Full chunk: collide straight into the destination runs. The loop reads only the
+            // local `inb`, so its stores cannot alias its loads and it vectorises.
+            let mut runs_out = out.chunks_exact_mut(nx);
+            let mut dst: [&mut [T; CHUNK]; Q] = std::array::from_fn(|_| {
+                let run = runs_out.next().expect("9 runs");
+                (&mut run[start..start + CHUNK]).try_into().expect("chunk")
+            });
+            collide_chunk::<T, C, FORCED, CONTRAST>(inp, &inb, &mut dst, &flags, &fxb, &fyb);
+        } else {
+            {
+                let mut dst: [&mut [T; CHUNK]; Q] = {
+                    let mut it = outb.iter_mut();
+                    std::array::from_fn(|_| it.next().expect("9 buffers"))
+                };
+                collide_chunk::<T, C, FORCED, CONTRAST>(inp, &inb, &mut dst, &flags, &fxb, &fyb);
+            }
+            for q in 0..Q {
+                let at = q * nx + start;
                 out[at..at + n].copy_from_slice(&outb[q][..n]);
             }
         }
@@ -186,7 +199,7 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
 fn collide_chunk<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
     inb: &[[T; CHUNK]; Q],
-    outb: &mut [[T; CHUNK]; Q],
+    outb: &mut [&mut [T; CHUNK]; Q],
     flags: &[u8; CHUNK],
     fxb: &[T; CHUNK],
     fyb: &[T; CHUNK],
