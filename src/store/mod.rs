@@ -541,15 +541,20 @@ impl Store {
         Ok(if n == 0 { 1.0 } else { s / n as f64 })
     }
 
+    /// The first column (text) of every row of `sql`, bound to `id`.
+    async fn strings(&self, sql: &'static str, id: &str) -> Result<Vec<String>, StoreError> {
+        Ok(sqlx::query(sql).bind(id).fetch_all(&self.pool).await?.into_iter().map(|r| r.get(0)).collect())
+    }
+
+    /// The first column of the row of `sql` bound to `id`, parsed as JSON.
+    async fn json_by_id(&self, sql: &'static str, id: &str) -> Result<Option<Value>, StoreError> {
+        let r = sqlx::query(sql).bind(id).fetch_optional(&self.pool).await?;
+        r.map(|r| serde_json::from_str(&r.get::<String, _>(0)).map_err(StoreError::from)).transpose()
+    }
+
     /// Job ids of a sweep, in point order.
     pub async fn sweep_jobs(&self, sweep: &str) -> Result<Vec<String>, StoreError> {
-        Ok(sqlx::query("SELECT job_id FROM sweep_jobs WHERE sweep_id = ? ORDER BY point")
-            .bind(sweep)
-            .fetch_all(&self.pool)
-            .await?
-            .into_iter()
-            .map(|r| r.get(0))
-            .collect())
+        self.strings("SELECT job_id FROM sweep_jobs WHERE sweep_id = ? ORDER BY point", sweep).await
     }
 
     /// A job.
@@ -587,19 +592,12 @@ impl Store {
 
     /// Sweeps containing a job.
     pub async fn job_sweeps(&self, id: &str) -> Result<Vec<String>, StoreError> {
-        Ok(sqlx::query("SELECT sweep_id FROM sweep_jobs WHERE job_id = ? ORDER BY sweep_id")
-            .bind(id)
-            .fetch_all(&self.pool)
-            .await?
-            .into_iter()
-            .map(|r| r.get(0))
-            .collect())
+        self.strings("SELECT sweep_id FROM sweep_jobs WHERE job_id = ? ORDER BY sweep_id", id).await
     }
 
     /// A job's result (RunResult JSON).
     pub async fn result(&self, id: &str) -> Result<Option<Value>, StoreError> {
-        let r = sqlx::query("SELECT result FROM results WHERE job_id = ?").bind(id).fetch_optional(&self.pool).await?;
-        r.map(|r| serde_json::from_str(&r.get::<String, _>(0)).map_err(StoreError::from)).transpose()
+        self.json_by_id("SELECT result FROM results WHERE job_id = ?", id).await
     }
 
     /// How many results a job has (exactly one once succeeded).
@@ -691,8 +689,7 @@ impl Store {
 
     /// A job's time series (Series JSON).
     pub async fn series(&self, id: &str) -> Result<Option<Value>, StoreError> {
-        let r = sqlx::query("SELECT series FROM series WHERE job_id = ?").bind(id).fetch_optional(&self.pool).await?;
-        r.map(|r| serde_json::from_str(&r.get::<String, _>(0)).map_err(StoreError::from)).transpose()
+        self.json_by_id("SELECT series FROM series WHERE job_id = ?", id).await
     }
 
     /// (index, strain) of a job's snapshots.

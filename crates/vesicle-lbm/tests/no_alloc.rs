@@ -1,6 +1,11 @@
 //! The coupled time step allocates nothing (issue "Vesicles", item 5): a counting global
 //! allocator around 200 steps of three vesicles with contrast, repulsion and walls.
+//!
+//! Only allocations of the test's own thread are counted: the step runs there (threads = 1),
+//! while the test harness's threads may allocate at any time (a cold CI run saw 4 such
+//! allocations when every thread was counted).
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use vesicle_lbm::membrane::shape::ellipse_nodes;
 use vesicle_lbm::{
@@ -11,9 +16,15 @@ use vesicle_lbm::{
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -49,10 +60,18 @@ fn the_coupled_step_does_not_allocate() {
     ];
     let mut s = Suspension::<f64>::new(cfg, ms, FluidInit::Shear).unwrap();
     s.step(); // first step may size scratch buffers
+              // The counter works: an allocation on this thread while counting is seen.
+    COUNTING.with(|c| c.set(true));
+    let probe = ALLOCATIONS.load(Ordering::Relaxed);
+    drop(std::hint::black_box(vec![1u8; 16]));
+    assert_eq!(ALLOCATIONS.load(Ordering::Relaxed), probe + 1);
+    COUNTING.with(|c| c.set(false));
     let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
     for _ in 0..200 {
         s.step();
     }
+    COUNTING.with(|c| c.set(false));
     let after = ALLOCATIONS.load(Ordering::Relaxed);
     assert_eq!(after - before, 0, "{} allocations in 200 steps", after - before);
 }
