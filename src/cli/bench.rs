@@ -10,6 +10,49 @@ pub enum BenchCommand {
     /// Fluid-only MLUPS in a periodic box. Without --nx/--ny: the matrix 200² and 1000²,
     /// TRT/BGK, f64/f32, 1 and 2 threads.
     Kernel(KernelArgs),
+    /// One paper-size single-vesicle run (R0 = 20, the default window, 10⁶ steps): wall time
+    /// and MLUPS. `--set key=value` changes parameters (e.g. stop=converged).
+    Run(RunBenchArgs),
+}
+
+/// Arguments of `bench run`.
+#[derive(Args)]
+pub struct RunBenchArgs {
+    /// Parameter overrides, as for `rheosweep run`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+fn run_bench(a: &RunBenchArgs) -> anyhow::Result<()> {
+    let mut map = serde_json::Map::new();
+    map.insert("lambda".into(), serde_json::json!(4.0));
+    for kv in &a.set {
+        crate::input::apply_set(&mut map, kv).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    let params = crate::input::params_from_map(&map, "").map_err(|e| anyhow::anyhow!("{}", e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))?;
+    let mut sim = vesicle_lbm::Simulation::new(params.clone())?;
+    let d = sim.derived().clone();
+    let t = std::time::Instant::now();
+    let out = sim.run(&mut ())?;
+    let wall = t.elapsed().as_secs_f64();
+    let r = &out.result;
+    let v = serde_json::json!({
+        "wall_seconds": wall, "mlups": r.mlups, "steps": r.steps, "stopped_early": r.stopped_early,
+        "lx": d.lx, "ly": d.ly, "eta": r.eta, "eta_stderr": r.eta_stderr, "regime": r.regime,
+        "simd": r.provenance.simd, "params": params,
+    });
+    if a.json {
+        println!("{v}");
+    } else {
+        println!(
+            "{}×{} lattice, {} steps in {wall:.1} s = {:.1} MLUPS ({}); η = {:?} ± {:?}, {:?}",
+            d.lx, d.ly, r.steps, r.mlups, r.provenance.simd, r.eta, r.eta_stderr, r.regime
+        );
+    }
+    Ok(())
 }
 
 /// Arguments of `bench kernel`.
@@ -106,6 +149,7 @@ fn kernel(a: &KernelArgs) -> anyhow::Result<()> {
 pub fn main(b: BenchCommand) -> ExitCode {
     let r = match b {
         BenchCommand::Kernel(a) => kernel(&a),
+        BenchCommand::Run(a) => run_bench(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -83,11 +83,11 @@ async function main() {
     await page.waitForSelector("#sweeps table");
     await page.screenshot({ path: join(artifacts, "sweeps.png"), fullPage: true });
     if (problems.length) fail("problems in the page:\n" + problems.join("\n"));
-    console.log("dashboard test: 1 passed, 0 failed");
+    console.log("dashboard: 1 passed, 0 failed");
   } finally {
     await browser.close();
   }
 }
 
 main().then(() => { server.kill(); rmSync(dir, { recursive: true, force: true }); process.exit(0); },
-  e => { console.error(e.stack || String(e)); console.log("dashboard test: 0 passed, 1 failed"); if (server) server.kill(); process.exit(1); });
+  e => { console.error(e.stack || String(e)); console.log("dashboard: 0 passed, 1 failed"); if (server) server.kill(); process.exit(1); });
