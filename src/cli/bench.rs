@@ -32,7 +32,8 @@ fn run_bench(a: &RunBenchArgs) -> anyhow::Result<()> {
     for kv in &a.set {
         crate::input::apply_set(&mut map, kv).map_err(|e| anyhow::anyhow!("{e}"))?;
     }
-    let params = crate::input::params_from_map(&map, "").map_err(|e| anyhow::anyhow!("{}", e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))?;
+    let params = crate::input::params_from_map(&map, "")
+        .map_err(|e| anyhow::anyhow!("{}", e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))?;
     let mut sim = vesicle_lbm::Simulation::new(params.clone())?;
     let d = sim.derived().clone();
     let t = std::time::Instant::now();
