@@ -10,6 +10,7 @@ use crate::queue::{Counts, JobState};
 use crate::sweep::{Point, SweepSpec};
 use crate::time::{now_ms, now_rfc3339};
 use serde_json::{json, Value};
+use sqlx::sqlite::{Sqlite, SqliteArguments};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{Row, SqlitePool};
 use std::str::FromStr;
@@ -151,6 +152,14 @@ impl Store {
         sqlx::query("SELECT 1").fetch_one(&self.pool).await.is_ok()
     }
 
+    /// Runs one write statement in its own `BEGIN IMMEDIATE` transaction; rows affected.
+    async fn write_one(&self, q: sqlx::query::Query<'_, Sqlite, SqliteArguments>) -> Result<u64, StoreError> {
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let n = q.execute(&mut *tx).await?.rows_affected();
+        tx.commit().await?;
+        Ok(n)
+    }
+
     /// Stores a sweep and its jobs; existing jobs are shared (DESIGN.md §5).
     pub async fn submit(&self, spec: &SweepSpec, points: &[Point]) -> Result<Submitted, StoreError> {
         let id = uuid::Uuid::new_v4().to_string();
@@ -261,8 +270,7 @@ impl Store {
         strain: f64,
         eta: Option<f64>,
     ) -> Result<bool, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let n = sqlx::query(
+        let q = sqlx::query(
             "UPDATE jobs SET lease_until = ?, progress = ?, step = ?, strain = ?, eta_so_far = ? \
              WHERE id = ? AND owner = ? AND state = 'running'",
         )
@@ -272,12 +280,8 @@ impl Store {
         .bind(strain)
         .bind(eta)
         .bind(id)
-        .bind(owner)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        tx.commit().await?;
-        Ok(n == 1)
+        .bind(owner);
+        Ok(self.write_one(q).await? == 1)
     }
 
     /// Stores a checkpoint (fenced by the owner). False if the caller lost the job.
@@ -317,9 +321,7 @@ impl Store {
 
     /// Drops a job's checkpoint (it could not be resumed).
     pub async fn drop_checkpoint(&self, id: &str) -> Result<(), StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        sqlx::query("DELETE FROM checkpoints WHERE job_id = ?").bind(id).execute(&mut *tx).await?;
-        tx.commit().await?;
+        self.write_one(sqlx::query("DELETE FROM checkpoints WHERE job_id = ?").bind(id)).await?;
         Ok(())
     }
 
@@ -378,35 +380,25 @@ impl Store {
 
     /// Records a failure with its error object. Fenced like `finish_success`.
     pub async fn finish_failure(&self, id: &str, owner: &str, error: &Value) -> Result<bool, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let n = sqlx::query(
+        let q = sqlx::query(
             "UPDATE jobs SET state = 'failed', owner = NULL, lease_until = NULL, error = ?, finished_at = ? \
              WHERE id = ? AND owner = ? AND state = 'running'",
         )
         .bind(error.to_string())
         .bind(now_rfc3339())
         .bind(id)
-        .bind(owner)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        tx.commit().await?;
-        Ok(n == 1)
+        .bind(owner);
+        Ok(self.write_one(q).await? == 1)
     }
 
     /// Gives a running job back to the queue (worker shutdown). Fenced.
     pub async fn release(&self, id: &str, owner: &str) -> Result<bool, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let n = sqlx::query(
+        let q = sqlx::query(
             "UPDATE jobs SET state = 'queued', owner = NULL, lease_until = NULL WHERE id = ? AND owner = ? AND state = 'running'",
         )
         .bind(id)
-        .bind(owner)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        tx.commit().await?;
-        Ok(n == 1)
+        .bind(owner);
+        Ok(self.write_one(q).await? == 1)
     }
 
     /// Re-queues running jobs whose lease expired, or whose owner `dead(owner)` says is gone.
