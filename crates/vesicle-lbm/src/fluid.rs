@@ -3,6 +3,7 @@
 //!
 //! All quantities here are in lattice units (Δx = Δt = 1, ρ0 = 1).
 use crate::boundary::{Boundary, Link};
+use crate::buffer::PopulationBuffer;
 use crate::collision::bgk::Bgk;
 use crate::collision::equilibrium::{equilibrium_shifted, moments};
 use crate::collision::trt::Trt;
@@ -107,8 +108,8 @@ pub struct Fluid<T: Real> {
     grid: Grid,
     cfg: FluidConfig,
     /// Post-collision populations f*(t) (shifted), and the buffer the next step writes.
-    f: Vec<T>,
-    f_next: Vec<T>,
+    f: PopulationBuffer<T>,
+    f_next: PopulationBuffer<T>,
     links: Vec<[Link; Q]>,
     rates_out: Rates<T>,
     rates_in: Rates<T>,
@@ -159,8 +160,8 @@ impl<T: Real> Fluid<T> {
         Ok(Fluid {
             grid,
             cfg,
-            f: vec![T::ZERO; grid.populations_len()],
-            f_next: vec![T::ZERO; grid.populations_len()],
+            f: PopulationBuffer::zeros(grid.populations_len()),
+            f_next: PopulationBuffer::zeros(grid.populations_len()),
             links,
             rates_out: Rates::new(cfg.collision, cfg.tau_out),
             rates_in: Rates::new(cfg.collision, cfg.tau_in),

@@ -9,11 +9,14 @@
 //!
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
-//! - `update_row`: the interior columns in chunks of `CHUNK`: gather into a stack buffer, then
-//!   collide from it straight into the destination runs. The compute loop reads only a local
-//!   array, so the compiler can prove its stores do not alias its loads and vectorises across x;
-//!   with 18 heap slices in the loop it could not (44 MLUPS scalar before, docs/performance.md).
-//!   The two edge columns take the wrapped path.
+//! - `update_row`: the interior columns in packs of 8 neighbouring nodes (`simd::Pack`): load
+//!   one pack per direction straight from its source run, collide the pack (the same generic
+//!   collision code, instantiated lane-wise), store one pack per direction into the
+//!   destination. Raw run pointers checked once per row keep bounds checks and slice lengths
+//!   out of the loop. The last pack overlaps the one before it instead of leaving a scalar
+//!   tail; the two edge columns take the wrapped path. This replaced a chunked kernel that
+//!   staged every chunk in a stack buffer (118 → 121–146 MLUPS f64 TRT at 200²,
+//!   docs/performance.md).
 //!
 //! Both are equal to the last bit (no fused multiply-add is generated without fast-math), which
 //! `tests/kernel_equivalence.rs` checks cell by cell. `dispatch` picks AVX-512, AVX2 or the
@@ -26,10 +29,7 @@ use crate::collision::{Collide, Rates};
 use crate::field::Grid;
 use crate::lattice::d2q9::{CX, Q};
 use crate::precision::Real;
-
-/// Nodes per chunk of the fast path (9 × 32 × 8 B = 2.3 kB per staging buffer: stays in L1;
-/// 16, 32 and 64 measured within noise of each other).
-const CHUNK: usize = 32;
+use crate::simd::Pack;
 
 /// Everything one row update reads.
 pub(crate) struct RowInputs<'a, T> {
@@ -111,10 +111,21 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
     wall_momentum(&runs, inp.links, inp.grid.nx)
 }
 
+/// The fast update of one row: packs of 8 lanes (one AVX-512 register of f64).
+#[inline(always)]
+pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
+    inp: &RowInputs<'_, T>,
+    out: &mut [T],
+) -> f64 {
+    // 8 lanes for f32 too: 16 (a full AVX-512 register) measured 150–200 MLUPS against
+    // 210–250 at 200² (register pressure: 9 populations × 16 lanes plus temporaries).
+    update_row_lanes::<T, C, FORCED, CONTRAST, 8>(inp, out)
+}
+
 /// The fast update of one row (see the module doc). Returns the x-momentum given to a wall by
 /// this row's wall links (0 elsewhere).
 #[inline(always)]
-pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
+fn update_row_lanes<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const LANES: usize>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
@@ -125,92 +136,90 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
     // Rows next to a moving wall add Ladd's term; elsewhere the populations are copied as they
     // are (the reference path follows the same rule, so the bits agree).
     let wall = links.iter().any(|l| l.add != 0.0);
-    // Separate input and output chunks, and a fixed trip count (the tail chunk is padded with
-    // the previous values, which are finite states): the compute loop is then a clean
-    // vectorisable map from `inb` to `outb`.
-    let mut inb = [[T::ZERO; CHUNK]; Q];
-    let mut outb = [[T::ZERO; CHUNK]; Q];
-    let mut flags = [0u8; CHUNK];
-    let mut fxb = [T::ZERO; CHUNK];
-    let mut fyb = [T::ZERO; CHUNK];
-    let mut start = 1;
-    while start + 1 < nx {
-        let n = CHUNK.min(nx - 1 - start);
-        // Gather: column x of direction q comes from column x − dx of its source run, plus the
-        // link's constant (0 off the walls; the reference path adds it too, so the bits agree).
-        // Full chunks use fixed-size copies, which the compiler inlines as vector moves instead
-        // of calling memmove (half the run time when it did, docs/performance.md).
-        for q in 0..Q {
-            let from = (start as i64 - links[q].dx as i64) as usize;
-            if n == CHUNK && !wall {
-                let src: &[T; CHUNK] = runs[q][from..from + CHUNK].try_into().expect("chunk");
-                inb[q] = *src;
-            } else if n == CHUNK {
-                let src: &[T; CHUNK] = runs[q][from..from + CHUNK].try_into().expect("chunk");
-                for k in 0..CHUNK {
-                    inb[q][k] = src[k] + add[q];
+    if nx >= LANES + 2 {
+        let addp: [Pack<T, LANES>; Q] = std::array::from_fn(|q| Pack::splat(add[q]));
+        let rin = pack_rates(inp.rates_in);
+        let rout = pack_rates(inp.rates_out);
+        let body = (Pack::<T, LANES>::splat(inp.body.0), Pack::<T, LANES>::splat(inp.body.1));
+        // Interior columns 1 … nx−2 in packs; the last pack is shifted left to end at nx−2 and
+        // overlaps the one before it, recomputing a few columns from the same inputs (same
+        // bits), so there is no scalar tail.
+        let last = nx - 1 - LANES;
+        // Raw run pointers, checked once here, so that the hot loop has no bounds checks and
+        // keeps 18 pointers in registers instead of 18 slices (pointer + length) on the stack.
+        // Column x of direction q reads element x − dx of its source run; for x in 1 … nx−2
+        // and |dx| ≤ 1 that is inside the run.
+        let src: [*const T; Q] = std::array::from_fn(|q| {
+            assert!(runs[q].len() >= nx && links[q].dx.abs() <= 1);
+            runs[q].as_ptr().wrapping_offset(-(links[q].dx as isize))
+        });
+        assert!(out.len() >= Q * nx && inp.fx.len() >= nx && inp.fy.len() >= nx && inp.inside.len() >= nx);
+        let dst: [*mut T; Q] = {
+            let base = out.as_mut_ptr();
+            // SAFETY: q·nx < out.len().
+            std::array::from_fn(|q| unsafe { base.add(q * nx) })
+        };
+        let mut start = 1;
+        loop {
+            let x0 = start.min(last);
+            let mut h = [Pack::<T, LANES>::ZERO; Q];
+            for q in 0..Q {
+                // SAFETY: x0 − dx ≥ 0 and x0 − dx + LANES ≤ nx (see above).
+                h[q] = Pack(unsafe { src[q].add(x0).cast::<[T; LANES]>().read_unaligned() });
+            }
+            if wall {
+                for q in 0..Q {
+                    h[q] += addp[q];
+                }
+            }
+            let r = if CONTRAST {
+                let mask: [bool; LANES] = std::array::from_fn(|k| inp.inside[x0 + k] != 0);
+                Rates {
+                    plus: Pack::select(&mask, rin.plus, rout.plus),
+                    minus: Pack::select(&mask, rin.minus, rout.minus),
+                    force_plus: Pack::select(&mask, rin.force_plus, rout.force_plus),
+                    force_minus: Pack::select(&mask, rin.force_minus, rout.force_minus),
+                    tau_plus: rout.tau_plus,
                 }
             } else {
-                for (d, v) in inb[q][..n].iter_mut().zip(&runs[q][from..from + n]) {
-                    *d = if wall { *v + add[q] } else { *v };
-                }
-            }
-        }
-        if CONTRAST {
-            flags[..n].copy_from_slice(&inp.inside[start..start + n]);
-        }
-        if FORCED {
-            fxb[..n].copy_from_slice(&inp.fx[start..start + n]);
-            fyb[..n].copy_from_slice(&inp.fy[start..start + n]);
-        }
-        if n == CHUNK {
-            // Full chunk: collide straight into the destination runs. The loop reads only the
-            // local `inb`, so its stores cannot alias its loads and it vectorises.
-            let mut runs_out = out.chunks_exact_mut(nx);
-            let mut dst: [&mut [T; CHUNK]; Q] = std::array::from_fn(|_| {
-                let run = runs_out.next().expect("9 runs");
-                (&mut run[start..start + CHUNK]).try_into().expect("chunk")
-            });
-            collide_chunk::<T, C, FORCED, CONTRAST>(inp, &inb, &mut dst, &flags, &fxb, &fyb);
-        } else {
-            {
-                let mut dst: [&mut [T; CHUNK]; Q] = {
-                    let mut it = outb.iter_mut();
-                    std::array::from_fn(|_| it.next().expect("9 buffers"))
-                };
-                collide_chunk::<T, C, FORCED, CONTRAST>(inp, &inb, &mut dst, &flags, &fxb, &fyb);
+                rout
+            };
+            if FORCED {
+                let fx = Pack::load(&inp.fx[x0..]) + body.0;
+                let fy = Pack::load(&inp.fy[x0..]) + body.1;
+                C::collide::<Pack<T, LANES>, true>(&mut h, fx, fy, &r);
+            } else {
+                C::collide::<Pack<T, LANES>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
             }
             for q in 0..Q {
-                let at = q * nx + start;
-                out[at..at + n].copy_from_slice(&outb[q][..n]);
+                // SAFETY: x0 + LANES ≤ nx − 1, inside run q of `out`.
+                unsafe { dst[q].add(x0).cast::<[T; LANES]>().write_unaligned(h[q].0) };
             }
+            if x0 == last {
+                break;
+            }
+            start += LANES;
         }
-        start += n;
-    }
-    let edges: &[usize] = if nx == 1 { &[0] } else { &[0, nx - 1] };
-    for &x in edges {
-        update_column::<T, C, FORCED, CONTRAST>(inp, &runs, &add, x, out);
+        for x in [0, nx - 1] {
+            update_column::<T, C, FORCED, CONTRAST>(inp, &runs, &add, x, out);
+        }
+    } else {
+        for x in 0..nx {
+            update_column::<T, C, FORCED, CONTRAST>(inp, &runs, &add, x, out);
+        }
     }
     wall_momentum(&runs, links, nx)
 }
 
-/// Collides a full chunk from `inb` into `outb` (local arrays only).
+/// The scalar rates broadcast to every lane.
 #[inline(always)]
-fn collide_chunk<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
-    inp: &RowInputs<'_, T>,
-    inb: &[[T; CHUNK]; Q],
-    outb: &mut [&mut [T; CHUNK]; Q],
-    flags: &[u8; CHUNK],
-    fxb: &[T; CHUNK],
-    fyb: &[T; CHUNK],
-) {
-    for k in 0..CHUNK {
-        let mut h: [T; Q] =
-            [inb[0][k], inb[1][k], inb[2][k], inb[3][k], inb[4][k], inb[5][k], inb[6][k], inb[7][k], inb[8][k]];
-        node::<T, C, FORCED, CONTRAST>(inp, &mut h, flags[k], fxb[k], fyb[k]);
-        for q in 0..Q {
-            outb[q][k] = h[q];
-        }
+fn pack_rates<T: Real, const LANES: usize>(r: &Rates<T>) -> Rates<Pack<T, LANES>> {
+    Rates {
+        plus: Pack::splat(r.plus),
+        minus: Pack::splat(r.minus),
+        force_plus: Pack::splat(r.force_plus),
+        force_minus: Pack::splat(r.force_minus),
+        tau_plus: r.tau_plus,
     }
 }
 

@@ -18,6 +18,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod boundary;
+pub mod buffer;
 pub mod collision;
 pub mod field;
 pub mod flags;
@@ -31,6 +32,7 @@ pub mod observables;
 pub mod params;
 pub mod placement;
 pub mod precision;
+pub mod simd;
 pub mod simulation;
 pub mod suspension;
 

@@ -4,7 +4,7 @@
 use vesicle_lbm::precision::Real;
 use vesicle_lbm::{Boundary, CollisionKind, Fluid, FluidConfig, KernelPath, NodeInit};
 
-fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize) -> Option<Vec<T>> {
+fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize, body: bool) -> Option<Vec<T>> {
     let cfg = FluidConfig {
         nx,
         ny: 23,
@@ -12,7 +12,9 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize) -> Option
         collision,
         tau_out: 0.9,
         tau_in: 4.0,
-        lat_body_force: [2e-6, -1e-6],
+        // Without a body force only rows 4, 10, 11 take the forced path (the others the
+        // force-free fast path of DESIGN.md §6).
+        lat_body_force: if body { [2e-6, -1e-6] } else { [0.0, 0.0] },
         threads: 1,
     };
     let mut f = Fluid::<T>::new(cfg).unwrap();
@@ -42,19 +44,22 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize) -> Option
 }
 
 fn check<T: Real + PartialEq>() {
-    // nx = 200 exercises full chunks and a remainder; 5 and 2 the edge-only and tiny cases.
-    for nx in [200usize, 5, 2] {
+    // 200: many packs and an overlapping last one; 17: two overlapping packs; 10: exactly one
+    // (LANES + 2); 9, 5, 2: too narrow for a pack (all columns wrapped).
+    for nx in [200usize, 17, 10, 9, 5, 2] {
         for collision in [CollisionKind::Trt { magic: 3.0 / 16.0 }, CollisionKind::Bgk] {
-            let reference = run::<T>(KernelPath::Reference, collision, nx).unwrap();
-            for path in [KernelPath::Portable, KernelPath::Avx2, KernelPath::Avx512] {
-                let Some(fast) = run::<T>(path, collision, nx) else { continue };
-                let diff = reference.iter().zip(&fast).position(|(a, b)| a != b);
-                assert!(
-                    diff.is_none(),
-                    "{} {collision:?} nx={nx} {}: first difference at {diff:?}",
-                    T::NAME,
-                    path.name()
-                );
+            for body in [true, false] {
+                let reference = run::<T>(KernelPath::Reference, collision, nx, body).unwrap();
+                for path in [KernelPath::Portable, KernelPath::Avx2, KernelPath::Avx512] {
+                    let Some(fast) = run::<T>(path, collision, nx, body) else { continue };
+                    let diff = reference.iter().zip(&fast).position(|(a, b)| a != b);
+                    assert!(
+                        diff.is_none(),
+                        "{} {collision:?} nx={nx} body={body} {}: first difference at {diff:?}",
+                        T::NAME,
+                        path.name()
+                    );
+                }
             }
         }
     }

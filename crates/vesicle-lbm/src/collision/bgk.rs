@@ -23,18 +23,33 @@ impl Collide for Bgk {
         let c3 = T::from_f64(3.0);
         let c4_5 = T::from_f64(4.5);
         let uf = if FORCED { ux * fx + uy * fy } else { T::ZERO };
-        for q in 0..Q {
-            let w = T::from_f64(W[q]);
-            let cu = c_dot(q, ux, uy);
-            let eq = w * (drho + rho * (c3 * cu + c4_5 * cu * cu - c1_5 * usq));
-            let mut d = r.plus * (eq - h[q]);
-            if FORCED {
-                let cf = c_dot(q, fx, fy);
-                let (sp, sm) = guo::source_pair(w, cu, cf, uf);
-                d += r.force_plus * (sp + sm);
-            }
-            h[q] += d;
+        // One expansion per direction with a literal q, not a loop: with a pack type the loop body
+        // is large enough that LLVM kept the loop (and `c_dot`'s switch), 4× slower; a closure
+        // was not inlined and lost the caller's target features.
+        macro_rules! relax {
+            ($q:expr) => {{
+                let q: usize = $q;
+                let w = T::from_f64(W[q]);
+                let cu = c_dot(q, ux, uy);
+                let eq = w * (drho + rho * (c3 * cu + c4_5 * cu * cu - c1_5 * usq));
+                let mut d = r.plus * (eq - h[q]);
+                if FORCED {
+                    let cf = c_dot(q, fx, fy);
+                    let (sp, sm) = guo::source_pair(w, cu, cf, uf);
+                    d += r.force_plus * (sp + sm);
+                }
+                h[q] += d;
+            }};
         }
+        relax!(0);
+        relax!(1);
+        relax!(2);
+        relax!(3);
+        relax!(4);
+        relax!(5);
+        relax!(6);
+        relax!(7);
+        relax!(8);
         (ux, uy)
     }
 }

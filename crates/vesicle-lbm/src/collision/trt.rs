@@ -34,24 +34,32 @@ impl Collide for Trt {
         }
         h[0] += d0;
 
-        for (i, j) in PAIRS {
-            let w = T::from_f64(W[i]);
-            let cu = c_dot(i, ux, uy);
-            let eqp = w * (drho + rho * (c4_5 * cu * cu - c1_5 * usq));
-            let eqm = w * c3 * rho * cu;
-            let hp = half * (h[i] + h[j]);
-            let hm = half * (h[i] - h[j]);
-            let mut dp = r.plus * (eqp - hp);
-            let mut dm = r.minus * (eqm - hm);
-            if FORCED {
-                let cf = c_dot(i, fx, fy);
-                let (sp, sm) = guo::source_pair(w, cu, cf, uf);
-                dp += r.force_plus * sp;
-                dm += r.force_minus * sm;
-            }
-            h[i] += dp + dm;
-            h[j] += dp - dm;
+        // One call per pair with literal directions, not a loop or a closure (see `bgk`).
+        macro_rules! pair {
+            ($i:expr, $j:expr) => {{
+                let (i, j): (usize, usize) = ($i, $j);
+                let w = T::from_f64(W[i]);
+                let cu = c_dot(i, ux, uy);
+                let eqp = w * (drho + rho * (c4_5 * cu * cu - c1_5 * usq));
+                let eqm = w * c3 * rho * cu;
+                let hp = half * (h[i] + h[j]);
+                let hm = half * (h[i] - h[j]);
+                let mut dp = r.plus * (eqp - hp);
+                let mut dm = r.minus * (eqm - hm);
+                if FORCED {
+                    let cf = c_dot(i, fx, fy);
+                    let (sp, sm) = guo::source_pair(w, cu, cf, uf);
+                    dp += r.force_plus * sp;
+                    dm += r.force_minus * sm;
+                }
+                h[i] += dp + dm;
+                h[j] += dp - dm;
+            }};
         }
+        pair!(PAIRS[0].0, PAIRS[0].1);
+        pair!(PAIRS[1].0, PAIRS[1].1);
+        pair!(PAIRS[2].0, PAIRS[2].1);
+        pair!(PAIRS[3].0, PAIRS[3].1);
         (ux, uy)
     }
 }

@@ -1,0 +1,4 @@
+//! Data-parallel building blocks of the fast kernel.
+pub mod pack;
+
+pub use pack::Pack;
