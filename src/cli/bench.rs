@@ -13,6 +13,140 @@ pub enum BenchCommand {
     /// One paper-size single-vesicle run (R0 = 20, the default window, 10⁶ steps): wall time
     /// and MLUPS. `--set key=value` changes parameters (e.g. stop=converged).
     Run(RunBenchArgs),
+    /// Run time against error: one vesicle (Λ = 4, Ca = 10, Δ = 0.8, χ = 0.2) at several R0,
+    /// fixed τ and fixed Mach, f64/f32, TRT/BGK. Resumable: finished cases and checkpoints
+    /// live in --state; rerun the same command to continue.
+    Accuracy(AccuracyArgs),
+}
+
+/// Arguments of `bench accuracy`.
+#[derive(Args)]
+pub struct AccuracyArgs {
+    /// Radii (lattice units), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "5,7.5,10,15,20")]
+    r0: Vec<f64>,
+    /// Families: fixed-tau, fixed-mach.
+    #[arg(long, value_delimiter = ',', default_value = "fixed-tau,fixed-mach")]
+    family: Vec<String>,
+    /// Collision operators: trt, bgk.
+    #[arg(long, value_delimiter = ',', default_value = "trt,bgk")]
+    collision: Vec<String>,
+    /// Precisions: f64, f32.
+    #[arg(long, value_delimiter = ',', default_value = "f64,f32")]
+    precision: Vec<String>,
+    /// End of the run in strain units (default: the parameter default, the paper's window).
+    #[arg(long)]
+    strain_end: Option<f64>,
+    /// Directory of finished cases and checkpoints.
+    #[arg(long, default_value = "bench-accuracy")]
+    state: std::path::PathBuf,
+    /// Cases run at once (each on one thread).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Write the plot (<stem>.svg and <stem>.png).
+    #[arg(long)]
+    plot: Option<std::path::PathBuf>,
+    /// Print JSON (the rows with their errors).
+    #[arg(long)]
+    json: bool,
+}
+
+fn accuracy(a: &AccuracyArgs) -> anyhow::Result<()> {
+    use crate::bench::accuracy::{plot, report, run_case, Case, Family};
+    use vesicle_lbm::params::{Collision, Precision};
+    let fam = |s: &str| match s {
+        "fixed-tau" | "fixed_tau" => Ok(Family::FixedTau),
+        "fixed-mach" | "fixed_mach" => Ok(Family::FixedMach),
+        _ => Err(anyhow::anyhow!("family: unknown value {s:?} (fixed-tau, fixed-mach)")),
+    };
+    let col = |s: &str| match s {
+        "trt" => Ok(Collision::Trt),
+        "bgk" => Ok(Collision::Bgk),
+        _ => Err(anyhow::anyhow!("collision: unknown value {s:?} (trt, bgk)")),
+    };
+    let pre = |s: &str| match s {
+        "f64" => Ok(Precision::F64),
+        "f32" => Ok(Precision::F32),
+        _ => Err(anyhow::anyhow!("precision: unknown value {s:?} (f64, f32)")),
+    };
+    let mut cases = Vec::new();
+    for f in &a.family {
+        for c in &a.collision {
+            for p in &a.precision {
+                for r0 in &a.r0 {
+                    if !(r0.is_finite() && *r0 >= 3.0) {
+                        anyhow::bail!("r0: {r0} is not a radius ≥ 3 lattice units");
+                    }
+                    cases.push(Case { r0: *r0, family: fam(f)?, collision: col(c)?, precision: pre(p)? });
+                }
+            }
+        }
+    }
+    // Cheapest first, so that a short sitting finishes many cases.
+    cases.sort_by(|x, y| x.r0.total_cmp(&y.r0));
+    std::fs::create_dir_all(&a.state)?;
+    eprintln!("bench accuracy: {} cases, state in {}", cases.len(), a.state.display());
+    let log = std::sync::Mutex::new(());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    let failures = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..a.jobs.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(c) = cases.get(i) else { break };
+                match run_case(c, &a.state, a.strain_end, &log) {
+                    Ok(r) => results.lock().expect("results").push(r),
+                    Err(e) => failures.lock().expect("failures").push(format!("{}: {e:#}", c.key())),
+                }
+            });
+        }
+    });
+    let results = results.into_inner().expect("results");
+    let rep = report(&results);
+    if a.json {
+        let rows: Vec<serde_json::Value> = rep
+            .rows
+            .iter()
+            .map(|(r, e)| {
+                let mut v = serde_json::to_value(r).expect("row");
+                v["error"] = serde_json::json!(e);
+                v
+            })
+            .collect();
+        println!("{}", serde_json::json!({ "eta_ref": rep.eta_ref, "rows": rows }));
+    } else {
+        println!(
+            "{:>5} {:>10} {:>4} {:>4} {:>6} {:>9} {:>10} {:>9} {:>8} {:>9} {:>8} {:>6}",
+            "R0", "family", "coll", "prec", "tau", "lattice", "eta", "±", "theta", "|err|", "wall s", "MLUPS"
+        );
+        for (r, e) in &rep.rows {
+            let f = |v: Option<f64>, p: usize| v.map(|v| format!("{v:.p$}")).unwrap_or_else(|| "–".into());
+            println!(
+                "{:>5} {:>10} {:>4} {:>4} {:>6.4} {:>9} {:>10} {:>9} {:>8} {:>9} {:>8.1} {:>6.1}",
+                r.case.r0,
+                r.case.family.name_short(),
+                format!("{:?}", r.case.collision).to_lowercase(),
+                format!("{:?}", r.case.precision).to_lowercase(),
+                r.tau_out,
+                format!("{}x{}", r.lx, r.ly),
+                f(r.eta, 5),
+                f(r.eta_stderr, 5),
+                f(r.theta_mean, 2),
+                e.map(|e| format!("{e:.2e}")).unwrap_or_else(|| "–".into()),
+                r.wall_seconds,
+                r.mlups
+            );
+        }
+    }
+    if let Some(stem) = &a.plot {
+        plot(&rep, stem)?;
+    }
+    let failures = failures.into_inner().expect("failures");
+    if !failures.is_empty() {
+        anyhow::bail!("{} case(s) failed:\n{}", failures.len(), failures.join("\n"));
+    }
+    Ok(())
 }
 
 /// Arguments of `bench run`.
@@ -151,6 +285,7 @@ pub fn main(b: BenchCommand) -> ExitCode {
     let r = match b {
         BenchCommand::Kernel(a) => kernel(&a),
         BenchCommand::Run(a) => run_bench(&a),
+        BenchCommand::Accuracy(a) => accuracy(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,6 +2,7 @@
 //! legacy VTK files per snapshot (fields on the lattice, membranes as poly-lines; ParaView opens
 //! both), and an SVG picture of the vesicles in the channel over the pressure field.
 pub mod csv;
+pub mod plot;
 pub mod svg;
 pub mod vtk;
 
