@@ -8,6 +8,7 @@ pub mod metrics;
 pub mod output;
 pub mod presets;
 pub mod queue;
+pub mod reproduce;
 pub mod server;
 pub mod store;
 pub mod sweep;

@@ -202,8 +202,7 @@ pub fn run_case(case: &Case, state: &Path, strain_end: Option<f64>, log: &Mutex<
     }
     let d = sim.derived().clone();
     let t = Instant::now();
-    let mut obs =
-        Saver { path: &ck, wall_before, started: t, last: t, progress: Some(log), label: key.clone() };
+    let mut obs = Saver { path: &ck, wall_before, started: t, last: t, progress: Some(log), label: key.clone() };
     let out = sim.run(&mut obs)?;
     let r = out.result;
     let res = CaseResult {
@@ -243,7 +242,9 @@ pub fn report(results: &[CaseResult]) -> Report {
     let reference = results
         .iter()
         .filter(|r| {
-            r.case.family == Family::FixedTau && r.case.collision == Collision::Trt && r.case.precision == Precision::F64
+            r.case.family == Family::FixedTau
+                && r.case.collision == Collision::Trt
+                && r.case.precision == Precision::F64
         })
         .max_by(|a, b| a.case.r0.total_cmp(&b.case.r0));
     let eta_ref = reference.and_then(|r| r.eta);
@@ -256,7 +257,8 @@ pub fn report(results: &[CaseResult]) -> Report {
 
 /// Indices of the Pareto-optimal rows (no other row is both faster and more accurate).
 pub fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..points.len()).filter(|&i| points[i].0.is_finite() && points[i].1.is_finite()).collect();
+    let mut idx: Vec<usize> =
+        (0..points.len()).filter(|&i| points[i].0.is_finite() && points[i].1.is_finite()).collect();
     idx.sort_by(|&a, &b| points[a].0.total_cmp(&points[b].0));
     let mut best = f64::INFINITY;
     let mut out = Vec::new();

@@ -1,5 +1,6 @@
 //! The command line (DESIGN.md §5): one binary, subcommands.
 mod bench;
+pub mod reproduce;
 pub mod run;
 pub mod serve;
 pub mod sweep;
@@ -30,6 +31,9 @@ enum Command {
         #[arg(long, env = "RHEOSWEEP_SERVER", default_value = "http://127.0.0.1:8080")]
         server: String,
     },
+    /// The study's figures as preset sweeps (configs/presets/figures/): submit to a server (or
+    /// --local), wait, write JSON, CSV and plots to docs/reproduction/.
+    Reproduce(reproduce::ReproduceArgs),
     /// Benchmarks.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
@@ -76,5 +80,6 @@ pub fn main() -> ExitCode {
         Command::Sweep(a) => sweep::run(&a),
         Command::Health { server } => health(&server),
         Command::Bench(b) => bench::main(b),
+        Command::Reproduce(a) => reproduce::run(&a),
     }
 }

@@ -79,21 +79,21 @@ pub struct SweepArgs {
     command: SweepCommand,
 }
 
-enum Failure {
+pub(crate) enum Failure {
     /// The server answered 4xx/5xx (exit 2 for 4xx).
     Http(u16, Value),
     /// Anything else (exit 1).
     Other(String),
 }
 
-struct Client {
+pub(crate) struct Client {
     base: String,
     token: Option<String>,
     agent: ureq::Agent,
 }
 
 impl Client {
-    fn new(c: &Conn) -> Self {
+    pub(crate) fn new(c: &Conn) -> Self {
         let agent = ureq::Agent::config_builder()
             .http_status_as_error(false)
             .timeout_global(Some(Duration::from_secs(60)))
@@ -112,15 +112,15 @@ impl Client {
         Ok(text)
     }
 
-    fn get(&self, path: &str) -> Result<String, Failure> {
+    pub(crate) fn get(&self, path: &str) -> Result<String, Failure> {
         self.answer(self.agent.get(format!("{}{path}", self.base)).call())
     }
 
-    fn get_json(&self, path: &str) -> Result<Value, Failure> {
+    pub(crate) fn get_json(&self, path: &str) -> Result<Value, Failure> {
         serde_json::from_str(&self.get(path)?).map_err(|e| Failure::Other(format!("bad JSON from the server: {e}")))
     }
 
-    fn post_json(&self, path: &str, body: &Value) -> Result<Value, Failure> {
+    pub(crate) fn post_json(&self, path: &str, body: &Value) -> Result<Value, Failure> {
         let mut req = self.agent.post(format!("{}{path}", self.base)).header("content-type", "application/json");
         if let Some(t) = &self.token {
             req = req.header("authorization", &format!("Bearer {t}"));
@@ -130,7 +130,7 @@ impl Client {
     }
 }
 
-fn counts_line(v: &Value) -> String {
+pub(crate) fn counts_line(v: &Value) -> String {
     let c = &v["counts"];
     format!(
         "{} queued, {} running, {} succeeded, {} failed, {} cancelled",

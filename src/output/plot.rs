@@ -217,11 +217,17 @@ impl Chart {
                 .iter()
                 .copied()
                 .enumerate()
-                .filter(|(_, p)| p.0.is_finite() && p.1.is_finite() && (!self.log_x || p.0 > 0.0) && (!self.log_y || p.1 > 0.0))
+                .filter(|(_, p)| {
+                    p.0.is_finite() && p.1.is_finite() && (!self.log_x || p.0 > 0.0) && (!self.log_y || p.1 > 0.0)
+                })
                 .collect();
             if se.style != Style::Markers && ok.len() > 1 {
                 let d: Vec<String> = ok.iter().map(|(_, p)| format!("{:.1},{:.1}", xa.map(p.0), ya.map(p.1))).collect();
-                let _ = writeln!(s, r##"<polyline fill="none" stroke="{c}" stroke-width="1.6" points="{}"/>"##, d.join(" "));
+                let _ = writeln!(
+                    s,
+                    r##"<polyline fill="none" stroke="{c}" stroke-width="1.6" points="{}"/>"##,
+                    d.join(" ")
+                );
             }
             for (k, p) in &ok {
                 let (x, y) = (xa.map(p.0), ya.map(p.1));
@@ -274,11 +280,9 @@ pub fn svg_to_png(svg: &str) -> anyhow::Result<Vec<u8>> {
     let tree = resvg::usvg::Tree::from_str(svg, &opt)?;
     let size = tree.size().to_int_size();
     let scale = 2.0;
-    let mut pix = resvg::tiny_skia::Pixmap::new(
-        (size.width() as f32 * scale) as u32,
-        (size.height() as f32 * scale) as u32,
-    )
-    .ok_or_else(|| anyhow::anyhow!("empty image"))?;
+    let mut pix =
+        resvg::tiny_skia::Pixmap::new((size.width() as f32 * scale) as u32, (size.height() as f32 * scale) as u32)
+            .ok_or_else(|| anyhow::anyhow!("empty image"))?;
     resvg::render(&tree, resvg::tiny_skia::Transform::from_scale(scale, scale), &mut pix.as_mut());
     Ok(pix.encode_png()?)
 }
