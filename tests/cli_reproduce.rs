@@ -1,6 +1,8 @@
 //! `rheosweep reproduce … --local` end to end through the real binary (issue "Reproduce"):
 //! fig1 at draft accuracy (R0 = 10, two runs of the full default window, about a minute),
 //! checking the files it writes and the physics they hold.
+mod common;
+
 use std::process::Command;
 
 #[test]
@@ -68,4 +70,59 @@ fn reproduce_rejects_unknown_figures_and_accuracies_naming_them() {
         assert_eq!(o.status.code(), Some(2));
         assert!(String::from_utf8_lossy(&o.stderr).contains(word));
     }
+}
+
+/// The server path: a figure preset on disk (./configs/presets/figures/ wins over the embedded
+/// one) with tiny runs, submitted to a real server on 127.0.0.1:0; the points come back through
+/// the API and agree with the same preset run --local (determinism, DESIGN.md §4).
+#[test]
+fn reproduce_through_a_server_matches_the_local_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let figs = dir.path().join("configs/presets/figures");
+    std::fs::create_dir_all(&figs).unwrap();
+    std::fs::write(
+        figs.join("fig2.toml"),
+        r#"title = "tiny fig2"
+kind = "curve"
+x = "lambda"
+y = "eta"
+paper = "test"
+[[sweep]]
+label = "TRT"
+[sweep.base]
+n_vesicles = 1
+r0 = 6
+confinement = 0.25
+strain_skip = 1.0
+strain_end = 3.0
+[sweep.axes]
+lambda = [1.0, 8.0]
+"#,
+    )
+    .unwrap();
+    let (mut server, url) = common::spawn_binary(&dir.path().join("db.sqlite"), &[]);
+    let run = |extra: &[&str], out: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_rheosweep"))
+            .current_dir(dir.path())
+            .args(["reproduce", "fig2", "--accuracy", "draft", "--server", &url, "--out", out])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "stderr: {}", String::from_utf8_lossy(&o.stderr));
+        let doc: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join(out).join("fig2.json")).unwrap()).unwrap();
+        doc
+    };
+    let remote = run(&[], "remote");
+    let local = run(&["--local", "--cache", "cache"], "local");
+    let _ = server.kill();
+    assert_eq!(remote["meta"]["mode"], "server");
+    let (r, l) = (remote["points"].as_array().unwrap(), local["points"].as_array().unwrap());
+    assert_eq!(r.len(), 2);
+    for (a, b) in r.iter().zip(l) {
+        assert_eq!(a["coords"], b["coords"]);
+        assert_eq!(a["result"]["eta"], b["result"]["eta"], "bit-identical η through either path");
+        assert_eq!(a["result"]["steps"], b["result"]["steps"]);
+    }
+    assert!(dir.path().join("remote/fig2.png").exists());
 }
