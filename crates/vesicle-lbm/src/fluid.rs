@@ -418,11 +418,17 @@ impl<T: Real> Fluid<T> {
     /// the kernel uses (f64).
     pub fn pre_collision(&self, x: usize, y: usize) -> [f64; Q] {
         let g = self.grid;
-        std::array::from_fn(|q| {
-            let l = self.links[y][q];
-            let xs = g.wrap_x(x as i64 - l.dx as i64);
-            self.f[g.idx(l.src_q, xs, l.src_y)].to_f64() + T::from_f64(l.add).to_f64()
-        })
+        // A plain loop with the near wrap (|dx| ≤ 1): the `from_fn` closure with a
+        // `rem_euclid` per direction was 8 % of a coupled step (IBM interpolation calls this
+        // for every stencil node).
+        let links = &self.links[y];
+        let mut h = [0.0; Q];
+        for q in 0..Q {
+            let l = links[q];
+            let xs = g.wrap_x_near(x as i64 - l.dx as i64);
+            h[q] = self.f[g.idx(l.src_q, xs, l.src_y)].to_f64() + T::from_f64(l.add).to_f64();
+        }
+        h
     }
 
     /// Total force (field + body) at a node.

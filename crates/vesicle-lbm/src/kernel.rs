@@ -173,13 +173,28 @@ fn update_row_lanes<T: Real, C: Collide, const FORCED: bool, const CONTRAST: boo
                 }
             }
             let r = if CONTRAST {
-                let mask: [bool; LANES] = std::array::from_fn(|k| inp.inside[x0 + k] != 0);
-                Rates {
-                    plus: Pack::select(&mask, rin.plus, rout.plus),
-                    minus: Pack::select(&mask, rin.minus, rout.minus),
-                    force_plus: Pack::select(&mask, rin.force_plus, rout.force_plus),
-                    force_minus: Pack::select(&mask, rin.force_minus, rout.force_minus),
-                    tau_plus: rout.tau_plus,
+                // SAFETY: x0 + LANES ≤ nx ≤ inside.len() (asserted above). A raw read: the
+                // `from_fn` closure that built this mask was not inlined (8 % of the coupled
+                // step in a profile) and lost the caller's target features.
+                let flags: [u8; LANES] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; LANES]>().read_unaligned() };
+                if flags.iter().all(|f| *f == 0) {
+                    // Most packs lie wholly outside every vesicle: no blend.
+                    rout
+                } else {
+                    let mask: [bool; LANES] = {
+                        let mut m = [false; LANES];
+                        for k in 0..LANES {
+                            m[k] = flags[k] != 0;
+                        }
+                        m
+                    };
+                    Rates {
+                        plus: Pack::select(&mask, rin.plus, rout.plus),
+                        minus: Pack::select(&mask, rin.minus, rout.minus),
+                        force_plus: Pack::select(&mask, rin.force_plus, rout.force_plus),
+                        force_minus: Pack::select(&mask, rin.force_minus, rout.force_minus),
+                        tau_plus: rout.tau_plus,
+                    }
                 }
             } else {
                 rout
