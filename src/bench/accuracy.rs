@@ -176,6 +176,19 @@ fn write_atomic(path: &Path, body: &[u8]) -> std::io::Result<()> {
     std::fs::rename(tmp, path)
 }
 
+/// A finished case from the state directory, without running anything.
+pub fn load_case(case: &Case, state: &Path) -> Option<CaseResult> {
+    let key = if case.family == Family::FixedMach && case.family.tau_out(case.r0) == Family::FixedTau.tau_out(case.r0) {
+        Case { family: Family::FixedTau, ..*case }.key()
+    } else {
+        case.key()
+    };
+    let b = std::fs::read(state.join(format!("{key}.result.json"))).ok()?;
+    let mut r: CaseResult = serde_json::from_slice(&b).ok()?;
+    r.case = *case;
+    Some(r)
+}
+
 /// Runs (or resumes, or loads) one case.
 pub fn run_case(case: &Case, state: &Path, strain_end: Option<f64>, log: &Mutex<()>) -> anyhow::Result<CaseResult> {
     let key = case.key();
@@ -291,7 +304,9 @@ pub fn plot(rep: &Report, stem: &Path) -> anyhow::Result<()> {
         series.push(Series::new(v.clone(), pts, Style::LineMarkers));
     }
     let front: Vec<(f64, f64)> = pareto(&all).into_iter().map(|i| all[i]).collect();
-    series.push(Series::new("Pareto front", front, Style::Line));
+    let mut front = Series::new("Pareto front", front, Style::Line);
+    front.colour = Some("#999999");
+    series.push(front);
     let chart = Chart {
         title: "bench accuracy: |η − η_ref| against wall time (one vesicle, Λ = 4)".into(),
         x_label: "wall time per run (s)".into(),

@@ -49,6 +49,9 @@ pub struct AccuracyArgs {
     /// Print JSON (the rows with their errors).
     #[arg(long)]
     json: bool,
+    /// Only report the finished cases of --state; run nothing.
+    #[arg(long)]
+    report_only: bool,
 }
 
 fn accuracy(a: &AccuracyArgs) -> anyhow::Result<()> {
@@ -95,6 +98,12 @@ fn accuracy(a: &AccuracyArgs) -> anyhow::Result<()> {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                 let Some(c) = cases.get(i) else { break };
+                if a.report_only {
+                    if let Some(r) = crate::bench::accuracy::load_case(c, &a.state) {
+                        results.lock().expect("results").push(r);
+                    }
+                    continue;
+                }
                 match run_case(c, &a.state, a.strain_end, &log) {
                     Ok(r) => results.lock().expect("results").push(r),
                     Err(e) => failures.lock().expect("failures").push(format!("{}: {e:#}", c.key())),
@@ -120,6 +129,9 @@ fn accuracy(a: &AccuracyArgs) -> anyhow::Result<()> {
             "{:>5} {:>10} {:>4} {:>4} {:>6} {:>9} {:>10} {:>9} {:>8} {:>9} {:>8} {:>6}",
             "R0", "family", "coll", "prec", "tau", "lattice", "eta", "±", "theta", "|err|", "wall s", "MLUPS"
         );
+        if rep.eta_ref.is_some() {
+            eprintln!("reference: the finest f64 TRT fixed-tau run in the table");
+        }
         for (r, e) in &rep.rows {
             let f = |v: Option<f64>, p: usize| v.map(|v| format!("{v:.p$}")).unwrap_or_else(|| "–".into());
             println!(

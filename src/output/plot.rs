@@ -25,12 +25,14 @@ pub struct Series {
     pub y_err: Vec<f64>,
     /// Drawing style.
     pub style: Style,
+    /// Colour (default: the palette by position).
+    pub colour: Option<&'static str>,
 }
 
 impl Series {
     /// A series without error bars.
     pub fn new(name: impl Into<String>, points: Vec<(f64, f64)>, style: Style) -> Self {
-        Series { name: name.into(), points, y_err: Vec::new(), style }
+        Series { name: name.into(), points, y_err: Vec::new(), style, colour: None }
     }
 }
 
@@ -211,7 +213,7 @@ impl Chart {
             );
         }
         for (i, se) in self.series.iter().enumerate() {
-            let c = COLOURS[i % COLOURS.len()];
+            let c = se.colour.unwrap_or(COLOURS[i % COLOURS.len()]);
             let ok: Vec<(usize, (f64, f64))> = se
                 .points
                 .iter()
@@ -317,6 +319,7 @@ mod tests {
                 points: vec![(1.0, 2.0), (2.0, f64::NAN), (3.0, 2.5)],
                 y_err: vec![0.1, 0.1, 0.0],
                 style: Style::LineMarkers,
+                colour: None,
             }],
             vlines: vec![VLine { x: 2.0, label: "min".into(), series: 0 }],
             ..Default::default()

@@ -68,6 +68,7 @@ pub fn curves(fig: &Figure, points: &[PointOut]) -> Vec<(Series, Option<f64>)> {
                 points: pts.iter().map(|p| (p.0, p.1)).collect(),
                 y_err: pts.iter().map(|p| p.2).collect(),
                 style: Style::LineMarkers,
+                colour: None,
             };
             (s, min)
         })
