@@ -11,6 +11,10 @@ COPY web ./web
 RUN cargo build --release --locked --bin rheosweep
 
 FROM debian:bookworm-slim
+# A font for the text of PNG plots (`reproduce`, `bench accuracy`; SVGs need none).
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends fonts-dejavu-core=2.37-6 \
+    && rm -rf /var/lib/apt/lists/*
 RUN useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin rheosweep \
     && mkdir -p /data /app/configs \
     && chown rheosweep /data
