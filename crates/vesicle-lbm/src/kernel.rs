@@ -111,21 +111,15 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
     wall_momentum(&runs, inp.links, inp.grid.nx)
 }
 
-/// The fast update of one row: packs of 8 lanes (one AVX-512 register of f64).
-#[inline(always)]
-pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
-    inp: &RowInputs<'_, T>,
-    out: &mut [T],
-) -> f64 {
-    // 8 lanes for f32 too: 16 (a full AVX-512 register) measured 150–200 MLUPS against
-    // 210–250 at 200² (register pressure: 9 populations × 16 lanes plus temporaries).
-    update_row_lanes::<T, C, FORCED, CONTRAST, 8>(inp, out)
-}
+/// Lanes per pack: one AVX-512 register of f64. 8 for f32 too: 16 (a full register) measured
+/// 150–200 MLUPS against 210–250 at 200² (register pressure: 9 populations × 16 lanes plus the
+/// temporaries of TRT).
+const LANES: usize = 8;
 
 /// The fast update of one row (see the module doc). Returns the x-momentum given to a wall by
 /// this row's wall links (0 elsewhere).
 #[inline(always)]
-fn update_row_lanes<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const LANES: usize>(
+pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
@@ -138,8 +132,8 @@ fn update_row_lanes<T: Real, C: Collide, const FORCED: bool, const CONTRAST: boo
     let wall = links.iter().any(|l| l.add != 0.0);
     if nx >= LANES + 2 {
         let addp: [Pack<T, LANES>; Q] = std::array::from_fn(|q| Pack::splat(add[q]));
-        let rin = pack_rates(inp.rates_in);
-        let rout = pack_rates(inp.rates_out);
+        let rin = Pack::rates(inp.rates_in);
+        let rout = Pack::rates(inp.rates_out);
         let body = (Pack::<T, LANES>::splat(inp.body.0), Pack::<T, LANES>::splat(inp.body.1));
         // Interior columns 1 … nx−2 in packs; the last pack is shifted left to end at nx−2 and
         // overlaps the one before it, recomputing a few columns from the same inputs (same
@@ -181,20 +175,7 @@ fn update_row_lanes<T: Real, C: Collide, const FORCED: bool, const CONTRAST: boo
                     // Most packs lie wholly outside every vesicle: no blend.
                     rout
                 } else {
-                    let mask: [bool; LANES] = {
-                        let mut m = [false; LANES];
-                        for k in 0..LANES {
-                            m[k] = flags[k] != 0;
-                        }
-                        m
-                    };
-                    Rates {
-                        plus: Pack::select(&mask, rin.plus, rout.plus),
-                        minus: Pack::select(&mask, rin.minus, rout.minus),
-                        force_plus: Pack::select(&mask, rin.force_plus, rout.force_plus),
-                        force_minus: Pack::select(&mask, rin.force_minus, rout.force_minus),
-                        tau_plus: rout.tau_plus,
-                    }
+                    Pack::select_rates(&flags, &rin, &rout)
                 }
             } else {
                 rout
@@ -224,18 +205,6 @@ fn update_row_lanes<T: Real, C: Collide, const FORCED: bool, const CONTRAST: boo
         }
     }
     wall_momentum(&runs, links, nx)
-}
-
-/// The scalar rates broadcast to every lane.
-#[inline(always)]
-fn pack_rates<T: Real, const LANES: usize>(r: &Rates<T>) -> Rates<Pack<T, LANES>> {
-    Rates {
-        plus: Pack::splat(r.plus),
-        minus: Pack::splat(r.minus),
-        force_plus: Pack::splat(r.force_plus),
-        force_minus: Pack::splat(r.force_minus),
-        tau_plus: r.tau_plus,
-    }
 }
 
 /// Momentum exchange with the walls (numerics.md §4a): for every reflected link, the wall takes

@@ -11,6 +11,7 @@
 //! Lane-wise IEEE operations in the same order as the scalar code give the same bits as the
 //! scalar code (Rust contracts nothing into fused multiply-adds), so a pack kernel agrees with
 //! the reference path to the last bit.
+use crate::collision::Rates;
 use crate::precision::Real;
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
@@ -33,13 +34,6 @@ impl<T: Real, const N: usize> Pack<T, N> {
         Pack(*a)
     }
 
-    /// Stores the lanes into N consecutive values.
-    #[inline(always)]
-    pub fn store(self, d: &mut [T]) {
-        let a: &mut [T; N] = (&mut d[..N]).try_into().expect("N values");
-        *a = self.0;
-    }
-
     /// Lane-wise `if mask { a } else { b }` (a blend).
     #[inline(always)]
     pub fn select(mask: &[bool; N], a: Self, b: Self) -> Self {
@@ -50,6 +44,35 @@ impl<T: Real, const N: usize> Pack<T, N> {
             }
         }
         r
+    }
+
+    /// Scalar relaxation rates broadcast to every lane.
+    #[inline(always)]
+    pub fn rates(r: &Rates<T>) -> Rates<Self> {
+        Rates {
+            plus: Pack::splat(r.plus),
+            minus: Pack::splat(r.minus),
+            force_plus: Pack::splat(r.force_plus),
+            force_minus: Pack::splat(r.force_minus),
+            tau_plus: r.tau_plus,
+        }
+    }
+
+    /// Per lane, the rates `inside` where `flags` is non-zero and `outside` elsewhere (the
+    /// two-viscosity nodes of a pack). `tau_plus` is the outside one: the kernel never reads it.
+    #[inline(always)]
+    pub fn select_rates(flags: &[u8; N], inside: &Rates<Self>, outside: &Rates<Self>) -> Rates<Self> {
+        let mut mask = [false; N];
+        for k in 0..N {
+            mask[k] = flags[k] != 0;
+        }
+        Rates {
+            plus: Pack::select(&mask, inside.plus, outside.plus),
+            minus: Pack::select(&mask, inside.minus, outside.minus),
+            force_plus: Pack::select(&mask, inside.force_plus, outside.force_plus),
+            force_minus: Pack::select(&mask, inside.force_minus, outside.force_minus),
+            tau_plus: outside.tau_plus,
+        }
     }
 }
 
@@ -120,7 +143,7 @@ impl<T: Real, const N: usize> Real for Pack<T, N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::collision::{bgk::Bgk, trt::Trt, Collide, CollisionKind, Rates};
+    use crate::collision::{bgk::Bgk, trt::Trt, Collide, CollisionKind};
 
     /// A pack collision equals N scalar collisions bit for bit (the premise of the pack kernel).
     #[test]
@@ -131,13 +154,7 @@ mod tests {
         };
         for kind in [CollisionKind::Bgk, CollisionKind::Trt { magic: 0.1875 }] {
             let r = Rates::<f64>::new(kind, 0.83);
-            let rp = Rates::<Pack<f64, N>> {
-                plus: Pack::splat(r.plus),
-                minus: Pack::splat(r.minus),
-                force_plus: Pack::splat(r.force_plus),
-                force_minus: Pack::splat(r.force_minus),
-                tau_plus: r.tau_plus,
-            };
+            let rp = Pack::<f64, N>::rates(&r);
             let mut hp: [Pack<f64, N>; 9] = std::array::from_fn(|q| Pack(std::array::from_fn(|k| lane_state(k)[q])));
             let fx = Pack(std::array::from_fn(|k| 1e-5 * k as f64));
             let fy = Pack(std::array::from_fn(|k| -2e-5 * k as f64));
