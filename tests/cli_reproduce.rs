@@ -46,7 +46,13 @@ fn reproduce_fig1_at_draft_writes_its_files_with_a_tank_treading_and_a_tumbling_
     assert_eq!(svg.matches("<polyline").count(), 2, "one line per run");
     let csv = std::fs::read_to_string(out.join("fig1.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "header and two rows");
-    // A second invocation reuses the cache: same JSON points, no new runs.
+    // A second invocation reads the cache instead of running: mark one cached point and
+    // expect the mark in the output (a rerun would compute the true η again).
+    let entries: Vec<_> = std::fs::read_dir(&cache).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(entries.len(), 2, "one cache file per run");
+    let mut cached: serde_json::Value = serde_json::from_slice(&std::fs::read(&entries[0]).unwrap()).unwrap();
+    cached["result"]["eta"] = serde_json::json!(12345.0);
+    std::fs::write(&entries[0], serde_json::to_vec(&cached).unwrap()).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_rheosweep"))
         .args(["reproduce", "fig1", "--local", "--accuracy", "draft"])
         .arg("--out")
@@ -57,7 +63,11 @@ fn reproduce_fig1_at_draft_writes_its_files_with_a_tank_treading_and_a_tumbling_
         .unwrap();
     assert!(o.status.success());
     let again: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("fig1.json")).unwrap()).unwrap();
-    assert_eq!(again["points"], doc["points"]);
+    let etas: Vec<f64> =
+        again["points"].as_array().unwrap().iter().map(|p| p["result"]["eta"].as_f64().unwrap()).collect();
+    assert_eq!(etas.iter().filter(|e| **e == 12345.0).count(), 1, "the marked point came from the cache: {etas:?}");
+    let unmarked = again["points"].as_array().unwrap().iter().find(|p| p["result"]["eta"] != 12345.0).unwrap();
+    assert!(pts.iter().any(|p| p["result"] == unmarked["result"]), "the other point is unchanged");
 }
 
 #[test]

@@ -37,17 +37,11 @@ impl Family {
             Family::FixedMach => 0.5 + r0 / 40.0,
         }
     }
-    fn name(self) -> &'static str {
+    /// Name in keys and tables.
+    pub fn name(self) -> &'static str {
         match self {
             Family::FixedTau => "fixed_tau",
             Family::FixedMach => "fixed_mach",
-        }
-    }
-    /// Name in tables.
-    pub fn name_short(self) -> &'static str {
-        match self {
-            Family::FixedTau => "fixed-tau",
-            Family::FixedMach => "fixed-mach",
         }
     }
 }
@@ -65,22 +59,35 @@ pub struct Case {
     pub precision: Precision,
 }
 
+/// Short names of the collision operator and the precision (keys, legends, tables).
+pub fn scheme_names(c: &Case) -> (&'static str, &'static str) {
+    (
+        match c.collision {
+            Collision::Trt => "trt",
+            Collision::Bgk => "bgk",
+        },
+        match c.precision {
+            Precision::F64 => "f64",
+            Precision::F32 => "f32",
+        },
+    )
+}
+
 impl Case {
     /// File-name key.
     pub fn key(&self) -> String {
-        format!(
-            "r0-{}_{}_{}_{}",
-            self.r0,
-            self.family.name(),
-            match self.collision {
-                Collision::Trt => "trt",
-                Collision::Bgk => "bgk",
-            },
-            match self.precision {
-                Precision::F64 => "f64",
-                Precision::F32 => "f32",
-            }
-        )
+        let (coll, prec) = scheme_names(self);
+        format!("r0-{}_{}_{coll}_{prec}", self.r0, self.family.name())
+    }
+
+    /// The case whose run stands for this one: at R0 = 20 the fixed-Mach case is the fixed-τ
+    /// case (τ = 1), run and stored once.
+    fn stored_as(&self) -> Case {
+        if self.family == Family::FixedMach && self.family.tau_out(self.r0) == Family::FixedTau.tau_out(self.r0) {
+            Case { family: Family::FixedTau, ..*self }
+        } else {
+            *self
+        }
     }
 
     /// The parameters of this case.
@@ -148,7 +155,7 @@ struct Saver<'a> {
     wall_before: f64,
     started: Instant,
     last: Instant,
-    progress: Option<&'a Mutex<()>>,
+    log: &'a Mutex<()>,
     label: String,
 }
 
@@ -163,10 +170,8 @@ impl Observer for Saver<'_> {
         if let Err(e) = write_atomic(self.path, &serde_json::to_vec(&saved).unwrap_or_default()) {
             eprintln!("warning: checkpoint {} not written: {e}", self.path.display());
         }
-        if let Some(m) = self.progress {
-            let _g = m.lock();
-            eprintln!("  {}: checkpoint at step {}", self.label, c.state.step);
-        }
+        let _g = self.log.lock();
+        eprintln!("  {}: checkpoint at step {}", self.label, c.state.step);
     }
 }
 
@@ -178,12 +183,7 @@ fn write_atomic(path: &Path, body: &[u8]) -> std::io::Result<()> {
 
 /// A finished case from the state directory, without running anything.
 pub fn load_case(case: &Case, state: &Path) -> Option<CaseResult> {
-    let key = if case.family == Family::FixedMach && case.family.tau_out(case.r0) == Family::FixedTau.tau_out(case.r0) {
-        Case { family: Family::FixedTau, ..*case }.key()
-    } else {
-        case.key()
-    };
-    let b = std::fs::read(state.join(format!("{key}.result.json"))).ok()?;
+    let b = std::fs::read(state.join(format!("{}.result.json", case.stored_as().key()))).ok()?;
     let mut r: CaseResult = serde_json::from_slice(&b).ok()?;
     r.case = *case;
     Some(r)
@@ -196,10 +196,8 @@ pub fn run_case(case: &Case, state: &Path, strain_end: Option<f64>, log: &Mutex<
     if let Ok(b) = std::fs::read(&done) {
         return Ok(serde_json::from_slice(&b)?);
     }
-    // At R0 = 20 the fixed-Mach case is the fixed-τ case (τ = 1): run it once.
-    if case.family == Family::FixedMach && case.family.tau_out(case.r0) == Family::FixedTau.tau_out(case.r0) {
-        let twin = Case { family: Family::FixedTau, ..*case };
-        let mut r = run_case(&twin, state, strain_end, log)?;
+    if case.stored_as() != *case {
+        let mut r = run_case(&case.stored_as(), state, strain_end, log)?;
         r.case = *case;
         return Ok(r);
     }
@@ -215,7 +213,7 @@ pub fn run_case(case: &Case, state: &Path, strain_end: Option<f64>, log: &Mutex<
     }
     let d = sim.derived().clone();
     let t = Instant::now();
-    let mut obs = Saver { path: &ck, wall_before, started: t, last: t, progress: Some(log), label: key.clone() };
+    let mut obs = Saver { path: &ck, wall_before, started: t, last: t, log, label: key.clone() };
     let out = sim.run(&mut obs)?;
     let r = out.result;
     let res = CaseResult {
@@ -320,18 +318,8 @@ pub fn plot(rep: &Report, stem: &Path) -> anyhow::Result<()> {
 }
 
 fn variant(c: &Case) -> String {
-    format!(
-        "{} {} {}",
-        c.family.name().replace('_', " "),
-        match c.collision {
-            Collision::Trt => "TRT",
-            Collision::Bgk => "BGK",
-        },
-        match c.precision {
-            Precision::F64 => "f64",
-            Precision::F32 => "f32",
-        }
-    )
+    let (coll, prec) = scheme_names(c);
+    format!("{} {} {prec}", c.family.name().replace('_', " "), coll.to_uppercase())
 }
 
 /// The state directory's default.

@@ -137,9 +137,9 @@ fn accuracy(a: &AccuracyArgs) -> anyhow::Result<()> {
             println!(
                 "{:>5} {:>10} {:>4} {:>4} {:>6.4} {:>9} {:>10} {:>9} {:>8} {:>9} {:>8.1} {:>6.1}",
                 r.case.r0,
-                r.case.family.name_short(),
-                format!("{:?}", r.case.collision).to_lowercase(),
-                format!("{:?}", r.case.precision).to_lowercase(),
+                r.case.family.name().replace('_', "-"),
+                crate::bench::accuracy::scheme_names(&r.case).0,
+                crate::bench::accuracy::scheme_names(&r.case).1,
                 r.tau_out,
                 format!("{}x{}", r.lx, r.ly),
                 f(r.eta, 5),

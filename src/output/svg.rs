@@ -15,17 +15,24 @@ fn colour(t: f64) -> String {
     format!("#{:02x}{:02x}{:02x}", r as u8, g as u8, b as u8)
 }
 
+/// Caption strip below the channel (pixels).
+const CAPTION: f64 = 24.0;
+
+/// Height in pixels of `snapshot(s, width)`.
+pub fn snapshot_height(s: &Snapshot, width: f64) -> f64 {
+    s.ly as f64 * width / s.lx as f64 + CAPTION
+}
+
 /// The SVG text, `width` pixels wide.
 pub fn snapshot(s: &Snapshot, width: f64) -> String {
     let (lx, ly) = (s.lx as f64, s.ly as f64);
     let scale = width / lx;
-    let height = ly * scale;
     let mut o = String::new();
     let _ = writeln!(
         o,
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0}" height="{:.0}" viewBox="0 0 {lx} {}">"#,
-        height + 24.0 * 1.0,
-        ly + 24.0 / scale
+        snapshot_height(s, width),
+        ly + CAPTION / scale
     );
     let _ = writeln!(o, r#"<rect x="0" y="0" width="{lx}" height="{ly}" fill="white"/>"#);
     // y up in the simulation, down in SVG: draw in a flipped group; wall planes at −½ and ly − ½.

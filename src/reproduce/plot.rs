@@ -56,7 +56,9 @@ pub fn curves(fig: &Figure, points: &[PointOut]) -> Vec<(Series, Option<f64>)> {
             g
         };
         let err = num(&p.result[format!("{y}_stderr")]);
-        groups.entry(key).or_default().push((num(&p.coords[x]), num(&p.result[y]), err));
+        // `Map[...]` would panic on a missing key; a preset whose x is not an axis gets NaN.
+        let xv = p.coords.get(x).map(num).unwrap_or(f64::NAN);
+        groups.entry(key).or_default().push((xv, num(&p.result[y]), err));
     }
     groups
         .into_iter()
@@ -179,7 +181,8 @@ pub fn write(name: &str, fig: &Figure, points: &[PointOut], meta: &Value, dir: &
         })
         .collect();
     let doc = json!({ "figure": name, "title": fig.title, "kind": fig.kind, "paper": fig.paper, "meta": meta, "points": pts });
-    std::fs::write(stem.with_extension("json"), serde_json::to_string_pretty(&doc)?)?;
+    // Compact: the series of a series figure are thousands of numbers (25 000 lines pretty).
+    std::fs::write(stem.with_extension("json"), serde_json::to_string(&doc)?)?;
     files.push(stem.with_extension("json"));
     std::fs::write(stem.with_extension("csv"), csv(points))?;
     files.push(stem.with_extension("csv"));
@@ -225,12 +228,7 @@ fn snapshot_panels(title: &str, points: &[PointOut]) -> String {
     for p in points {
         for s in &p.snapshots {
             let inner = crate::output::svg::snapshot(s, width);
-            let h = inner
-                .split("height=\"")
-                .nth(1)
-                .and_then(|r| r.split('"').next())
-                .and_then(|v| v.parse::<f64>().ok())
-                .unwrap_or(width);
+            let h = crate::output::svg::snapshot_height(s, width);
             let _ = writeln!(body, r#"<text x="8" y="{:.0}" font-size="14">γt = {:.1}</text>"#, y + 14.0, s.strain);
             body.push_str(&inner.replacen("<svg ", &format!(r#"<svg x="0" y="{:.0}" "#, y + 20.0), 1));
             y += h + 28.0;
