@@ -11,6 +11,7 @@
 //! rerunning the command skips finished cases and resumes unfinished ones (bit-identically,
 //! DESIGN.md §4; the wall time adds up over the sittings).
 use crate::output::plot::{write_chart, Chart, Series, Style};
+use crate::output::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -173,12 +174,6 @@ impl Observer for Saver<'_> {
         let _g = self.log.lock();
         eprintln!("  {}: checkpoint at step {}", self.label, c.state.step);
     }
-}
-
-fn write_atomic(path: &Path, body: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, body)?;
-    std::fs::rename(tmp, path)
 }
 
 /// A finished case from the state directory, without running anything.

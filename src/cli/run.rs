@@ -88,11 +88,8 @@ impl Observer for Bar {
     }
 }
 
-fn write_checkpoint(path: &PathBuf, c: &Checkpoint) -> anyhow::Result<()> {
-    // Write then rename, so a crash never leaves a torn checkpoint.
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, serde_json::to_vec(c)?)?;
-    std::fs::rename(&tmp, path)?;
+fn write_checkpoint(path: &std::path::Path, c: &Checkpoint) -> anyhow::Result<()> {
+    crate::output::write_atomic(path, &serde_json::to_vec(c)?)?;
     Ok(())
 }
 

@@ -9,6 +9,14 @@ pub mod vtk;
 use std::path::{Path, PathBuf};
 use vesicle_lbm::Outcome;
 
+/// Writes `body` to `path` through a temporary file and a rename, so that a crash never leaves
+/// a torn file (checkpoints, cached results).
+pub fn write_atomic(path: &Path, body: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, body)?;
+    std::fs::rename(tmp, path)
+}
+
 /// Writes everything into `dir` (created) and returns the files written.
 pub fn write_all(dir: &Path, out: &Outcome) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir)?;

@@ -105,8 +105,7 @@ pub fn local(fig: &Figure, name: &str, accuracy: &str, jobs: usize, cache: &Path
                                     snapshots,
                                 };
                                 if let Ok(body) = serde_json::to_vec(&po) {
-                                    let tmp = file.with_extension("tmp");
-                                    if std::fs::write(&tmp, body).and_then(|_| std::fs::rename(&tmp, &file)).is_err() {
+                                    if crate::output::write_atomic(&file, &body).is_err() {
                                         b.println(format!("warning: could not cache {}", file.display()));
                                     }
                                 }
