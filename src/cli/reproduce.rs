@@ -8,7 +8,7 @@ use std::process::ExitCode;
 /// Arguments of `reproduce`.
 #[derive(Args, Debug)]
 pub struct ReproduceArgs {
-    /// Figures: fig1 … fig9, or all.
+    /// Figures: fig1 … fig9, the validations einstein and tt-angle, or all.
     #[arg(required = true)]
     figures: Vec<String>,
     /// Accuracy preset: draft (R0 = 10), standard (15), paper (20).

@@ -24,6 +24,9 @@ pub const FIGURES: &[(&str, &str)] = &[
     ("fig7", include_str!("../../configs/presets/figures/fig7.toml")),
     ("fig8", include_str!("../../configs/presets/figures/fig8.toml")),
     ("fig9", include_str!("../../configs/presets/figures/fig9.toml")),
+    // Validation (issue "Reproduce"): not figures of the study.
+    ("einstein", include_str!("../../configs/presets/figures/einstein.toml")),
+    ("tt-angle", include_str!("../../configs/presets/figures/tt-angle.toml")),
 ];
 
 /// What a figure shows.
@@ -144,7 +147,7 @@ mod tests {
                     .unwrap_or_else(|e| panic!("{name}: {e:?}"));
                 let pts = crate::sweep::expand(&spec, &limits).unwrap_or_else(|e| panic!("{name}: {e:?}"));
                 assert!(!pts.is_empty());
-                assert!(pts.iter().all(|p| p.params.r0 == 10.0), "{name}: draft sets R0 = 10");
+                assert!(pts.iter().all(|p| p.params.r0 == 10.0), "{name}: draft sets R0 = 10 (einstein sets it)");
             }
         }
         // fig2's two schemes, at least 10 Λ each (issue "Reproduce").

@@ -17,6 +17,8 @@ fn symbol(key: &str) -> &str {
         "eta" => "η",
         "free_layer" => "δ/R0",
         "phi" => "φ",
+        "confinement" => "χ",
+        "theta_mean" => "θ (degrees)",
         other => other,
     }
 }
