@@ -1,3 +1,4 @@
 //! Benchmarks (`rheosweep bench …`). Speed is measured here, never in tests.
 pub mod accuracy;
 pub mod kernel;
+pub mod stability;

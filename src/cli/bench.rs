@@ -17,6 +17,73 @@ pub enum BenchCommand {
     /// fixed τ and fixed Mach, f64/f32, TRT/BGK. Resumable: finished cases and checkpoints
     /// live in --state; rerun the same command to continue.
     Accuracy(AccuracyArgs),
+    /// The numerical stability map: Λ × Ca × Re × τ_out × φ × kernel at R0 = 10, each case
+    /// capped at 30 strain units or 2·10⁵ steps; every case is rejected, completed or unstable.
+    Stability(StabilityArgs),
+}
+
+/// Arguments of `bench stability`.
+#[derive(Args)]
+pub struct StabilityArgs {
+    /// The 20-case CI subset instead of the 1800-case grid.
+    #[arg(long)]
+    quick: bool,
+    /// Cases run at once (one thread each).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Print JSON lines (one per case) instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn stability(a: &StabilityArgs) -> anyhow::Result<()> {
+    use crate::bench::stability::{full_grid, quick_grid, run};
+    let cases = if a.quick { quick_grid() } else { full_grid() };
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let out = std::sync::Mutex::new(());
+    let counts = std::sync::Mutex::new(std::collections::BTreeMap::<&'static str, usize>::new());
+    if !a.json {
+        println!(
+            "{:>6} {:>7} {:>5} {:>5} {:>5} {:>8} {:>10}  detail",
+            "lambda", "ca", "re", "tau", "phi", "kernel", "outcome"
+        );
+    }
+    std::thread::scope(|s| {
+        for _ in 0..a.jobs.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(c) = cases.get(i) else { break };
+                let v = run(c);
+                *counts.lock().expect("counts").entry(v.name()).or_default() += 1;
+                let _g = out.lock();
+                if a.json {
+                    println!("{}", serde_json::json!({ "case": c, "verdict": v }));
+                } else {
+                    let detail = match &v {
+                        crate::bench::stability::Verdict::Rejected { reason } => reason.clone(),
+                        crate::bench::stability::Verdict::Completed { steps, eta_star, area_drift, max_mach } => {
+                            format!("{steps} steps, η* = {eta_star:.4}, area drift {area_drift:.1e}, Ma {max_mach:.3}")
+                        }
+                        crate::bench::stability::Verdict::Unstable { reason, step } => {
+                            format!("{reason} at step {step}")
+                        }
+                    };
+                    println!(
+                        "{:>6} {:>7} {:>5} {:>5} {:>5} {:>8} {:>10}  {detail}",
+                        c.lambda,
+                        c.ca,
+                        c.re,
+                        c.tau_out,
+                        c.phi,
+                        c.kernel.name(),
+                        v.name()
+                    );
+                }
+            });
+        }
+    });
+    eprintln!("{:?}", counts.into_inner().expect("counts"));
+    Ok(())
 }
 
 /// Arguments of `bench accuracy`.
@@ -298,6 +365,7 @@ pub fn main(b: BenchCommand) -> ExitCode {
         BenchCommand::Kernel(a) => kernel(&a),
         BenchCommand::Run(a) => run_bench(&a),
         BenchCommand::Accuracy(a) => accuracy(&a),
+        BenchCommand::Stability(a) => stability(&a),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,
