@@ -191,6 +191,16 @@ pub fn write(name: &str, fig: &Figure, points: &[PointOut], meta: &Value, dir: &
     Ok(files)
 }
 
+/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180): sweep
+/// labels such as "Δ = 1, Λ = 1" do.
+fn field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
 /// One row per point: sweep, axis values, the main observables.
 fn csv(points: &[PointOut]) -> String {
     let keys: Vec<String> = points.first().map(|p| p.coords.keys().cloned().collect()).unwrap_or_default();
@@ -213,11 +223,11 @@ fn csv(points: &[PointOut]) -> String {
             .iter()
             .map(|k| match &p.result[*k] {
                 Value::Null => String::new(),
-                Value::String(t) => t.clone(),
+                Value::String(t) => field(t),
                 v => v.to_string(),
             })
             .collect();
-        let _ = writeln!(s, "{},{},{},{}", p.sweep, p.params["r0"], c.join(","), o.join(","));
+        let _ = writeln!(s, "{},{},{},{}", field(&p.sweep), p.params["r0"], c.join(","), o.join(","));
     }
     s
 }
@@ -244,4 +254,16 @@ fn snapshot_panels(title: &str, points: &[PointOut]) -> String {
 "#,
         title.replace('&', "&amp;").replace('<', "&lt;")
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::field;
+
+    #[test]
+    fn csv_fields_with_commas_or_quotes_are_quoted() {
+        assert_eq!(field("TRT"), "TRT");
+        assert_eq!(field("Δ = 1, Λ = 1"), "\"Δ = 1, Λ = 1\"");
+        assert_eq!(field("a\"b"), "\"a\"\"b\"");
+    }
 }
