@@ -83,3 +83,72 @@ fn sigterm_checkpoints_releases_the_job_and_exits() {
     child.kill().unwrap();
     child.wait().unwrap();
 }
+
+/// Issue "Robustness", crash safety: a sweep of three jobs, the server SIGKILLed six times at
+/// pseudo-random moments (0.2–1.2 s after each start, a fixed seed) and restarted on the same
+/// database each time. Every job must end succeeded with its one result, and that result and
+/// its series must equal, bit for bit, an uninterrupted in-process run of the same parameters
+/// (DESIGN.md §4: checkpoint + resume is bit-identical).
+#[test]
+fn six_sigkills_at_random_moments_leave_every_job_succeeded_and_bit_identical() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("kills.sqlite");
+    let (mut child, mut url) = spawn_binary(&db, &ENV);
+    let (st, v) = post(
+        &url,
+        "/api/sweeps",
+        &json!({"name": "kills", "base": tiny_base(150.0), "axes": {"lambda": [1.0, 4.0, 16.0]}}),
+    );
+    assert_eq!(st, 201, "{v}");
+    let sweep_id = v["id"].as_str().unwrap().to_string();
+    let ids: Vec<String> = get(&url, &format!("/api/sweeps/{sweep_id}")).1["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j.as_str().unwrap().to_string())
+        .collect();
+    let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut kills = 0;
+    let mut checkpointed_kills = 0;
+    while kills < 6 {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let delay = 200 + (seed >> 33) % 1000;
+        std::thread::sleep(Duration::from_millis(delay));
+        let done = ids.iter().all(|id| job(&url, id)["state"] == "succeeded");
+        if done {
+            break;
+        }
+        if ids.iter().any(|id| job(&url, id)["checkpoint_step"].as_i64().unwrap_or(0) > 0) {
+            checkpointed_kills += 1;
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        kills += 1;
+        (child, url) = spawn_binary(&db, &ENV);
+    }
+    assert!(kills >= 5, "the sweep finished after {kills} kills; the jobs must be longer");
+    assert!(checkpointed_kills >= 1, "at least one kill must hit a job with a checkpoint");
+    wait_until(Duration::from_secs(120), || ids.iter().all(|id| job(&url, id)["state"] == "succeeded"));
+    let attempts: i64 = ids.iter().map(|id| job(&url, id)["attempt"].as_i64().unwrap()).sum();
+    assert!(attempts > ids.len() as i64, "some job must have been interrupted and claimed again ({attempts} claims)");
+    for id in &ids {
+        let j = job(&url, id);
+        assert!(j["checkpoint_step"].is_null(), "{id}: checkpoint left behind");
+        let params: vesicle_lbm::Params = serde_json::from_value(j["params"].clone()).unwrap();
+        let reference = vesicle_lbm::Simulation::new(params).unwrap().run(&mut ()).unwrap();
+        let r = &j["result"];
+        for key in ["eta", "eta_star", "eta_stderr", "theta_mean", "area_drift", "free_layer"] {
+            assert_eq!(
+                r[key],
+                serde_json::to_value(&reference.result).unwrap()[key],
+                "{id} (Λ = {}): {key} differs from the uninterrupted run",
+                j["params"]["lambda"]
+            );
+        }
+        assert_eq!(r["steps"], reference.result.steps);
+        let series = get(&url, &format!("/api/jobs/{id}/series")).1;
+        assert_eq!(series["eta_star"], serde_json::to_value(&reference.series.eta_star).unwrap(), "{id}: series");
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
