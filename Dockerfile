@@ -15,13 +15,15 @@ FROM debian:bookworm-slim
 RUN apt-get update \
     && apt-get install -y --no-install-recommends fonts-dejavu-core=2.37-6 \
     && rm -rf /var/lib/apt/lists/*
-RUN useradd --system --uid 10001 --home-dir /data --shell /usr/sbin/nologin rheosweep \
+RUN groupadd --system --gid 10001 rheosweep \
+    && useradd --system --uid 10001 --gid 10001 --home-dir /data --shell /usr/sbin/nologin rheosweep \
     && mkdir -p /data /app/configs \
     && chown rheosweep /data
 COPY --from=builder /src/target/release/rheosweep /usr/local/bin/rheosweep
 COPY configs /app/configs
 WORKDIR /app
-USER rheosweep
+# Numeric, so that the host and orchestrators can resolve it without the image's passwd.
+USER 10001:10001
 VOLUME ["/data"]
 EXPOSE 8080
 ENV RHEOSWEEP_SERVER=http://127.0.0.1:8080
