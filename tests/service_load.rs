@@ -53,7 +53,7 @@ fn fifty_clients_polling_for_30_s_see_no_errors() {
                 let mut mine = Vec::new();
                 let mut k = 0usize;
                 while !stop.load(Ordering::Relaxed) {
-                    let path = if (c + k) % 2 == 0 {
+                    let path = if (c + k).is_multiple_of(2) {
                         format!("/api/sweeps/{sweep}")
                     } else {
                         format!("/api/sweeps/{sweep}/curve?x=lambda&y=eta")
