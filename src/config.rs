@@ -9,7 +9,8 @@ use std::path::Path;
 pub struct Config {
     /// Listen address (`RHEOSWEEP_BIND`).
     pub bind: String,
-    /// Database URL (`RHEOSWEEP_DATABASE_URL`): `sqlite://PATH` (created with its folder).
+    /// Database URL (`RHEOSWEEP_DATABASE_URL`): `sqlite://PATH` (created with its folder) or
+    /// `postgres://USER[:PASSWORD]@HOST[:PORT]/DB` (the database must exist).
     pub database: String,
     /// Worker threads, one job each (`RHEOSWEEP_WORKERS`); default: the number of cores.
     pub workers: Option<usize>,
@@ -46,6 +47,19 @@ impl Default for Config {
             max_cells: 1_000_000,
             max_body_bytes: 1 << 20,
         }
+    }
+}
+
+/// A database URL with its password (if any) replaced by `<redacted>`, for logs and errors.
+pub fn redact_url(url: &str) -> String {
+    let Some((scheme, rest)) = url.split_once("://") else { return url.to_string() };
+    let (authority, tail) = rest.split_at(rest.find('/').unwrap_or(rest.len()));
+    match authority.rsplit_once('@') {
+        Some((userinfo, host)) => match userinfo.split_once(':') {
+            Some((user, _password)) => format!("{scheme}://{user}:<redacted>@{host}{tail}"),
+            None => url.to_string(),
+        },
+        None => url.to_string(),
     }
 }
 
@@ -146,13 +160,28 @@ impl Config {
 
     /// The configuration with the token hidden, for the start-up log.
     pub fn redacted(&self) -> Config {
-        Config { api_token: self.api_token.as_ref().map(|_| "<set>".into()), ..self.clone() }
+        Config {
+            api_token: self.api_token.as_ref().map(|_| "<set>".into()),
+            database: redact_url(&self.database),
+            ..self.clone()
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn passwords_in_database_urls_are_redacted() {
+        assert_eq!(
+            redact_url("postgres://rs:s3cr@t@db.example:5432/rs"),
+            "postgres://rs:<redacted>@db.example:5432/rs"
+        );
+        assert_eq!(redact_url("postgres://rs@db/rs"), "postgres://rs@db/rs");
+        assert_eq!(redact_url("sqlite://data/x.sqlite"), "sqlite://data/x.sqlite");
+        assert_eq!(redact_url("sqlite:x.sqlite"), "sqlite:x.sqlite");
+    }
 
     #[test]
     fn layers_apply_in_order() {

@@ -27,26 +27,11 @@ impl App {
         if n > 0 {
             tracing::info!(jobs = n, "re-queued jobs left running by a stopped server");
         }
-        let reaper = {
-            let store = store.clone();
-            let me = owner.clone();
-            let every = Duration::from_secs_f64(cfg.reap_every_s);
-            tokio::spawn(async move {
-                let mut tick = tokio::time::interval(every);
-                loop {
-                    tick.tick().await;
-                    match store.reap(|o| owner_is_dead(o, &me)).await {
-                        Ok(0) => {}
-                        Ok(n) => tracing::info!(jobs = n, "re-queued jobs with expired leases"),
-                        Err(e) => tracing::warn!("reaper: {e}"),
-                    }
-                }
-            })
-        };
+        let reaper = spawn_reaper(store.clone(), owner.clone(), Duration::from_secs_f64(cfg.reap_every_s));
         let workers = cfg.worker_count();
         let metrics = Arc::new(crate::metrics::Metrics::default());
         let rt = tokio::runtime::Handle::current();
-        let pool = WorkerPool::start(workers, store.clone(), rt, cfg.clone(), &owner, runner, metrics.clone())?;
+        let pool = WorkerPool::start(workers, store.clone(), rt, cfg.clone(), &owner, runner, metrics.clone(), false)?;
         tracing::info!(workers, owner = %owner, "workers started");
         let state = AppState { store, cfg: Arc::new(cfg), wake: pool.wake(), metrics };
         Ok(App { state, pool, reaper })
@@ -68,6 +53,23 @@ impl App {
         tracing::info!("stopped");
         Ok(())
     }
+}
+
+/// Re-queues, every `every`, running jobs whose lease expired or whose owner on this host is
+/// gone. Every server and every worker process runs one: the passes are fenced, so any number
+/// of them may race.
+pub fn spawn_reaper(store: Store, me: String, every: Duration) -> tokio::task::JoinHandle<()> {
+    tokio::spawn(async move {
+        let mut tick = tokio::time::interval(every);
+        loop {
+            tick.tick().await;
+            match store.reap(|o| owner_is_dead(o, &me)).await {
+                Ok(0) => {}
+                Ok(n) => tracing::info!(jobs = n, "re-queued jobs with expired leases"),
+                Err(e) => tracing::warn!("reaper: {e}"),
+            }
+        }
+    })
 }
 
 /// Whether an address is loopback (the only place the server may run without a token).

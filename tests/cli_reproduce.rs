@@ -110,7 +110,7 @@ lambda = [1.0, 8.0]
 "#,
     )
     .unwrap();
-    let (mut server, url) = common::spawn_binary(&dir.path().join("db.sqlite"), &[]);
+    let (mut server, url) = common::spawn_binary(&common::fresh_database(dir.path(), "db"), &[]);
     let run = |extra: &[&str], out: &str| {
         let o = Command::new(env!("CARGO_BIN_EXE_rheosweep"))
             .current_dir(dir.path())

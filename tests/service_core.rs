@@ -157,7 +157,7 @@ fn a_panic_fails_that_job_only_and_the_worker_lives_on() {
 #[test]
 fn a_late_finish_from_an_expired_lease_is_rejected() {
     let dir = tempfile::tempdir().unwrap();
-    let url = format!("sqlite://{}", dir.path().join("lease.sqlite").display());
+    let url = fresh_database(dir.path(), "lease");
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
     rt.block_on(async {
         let store = rheosweep::store::Store::open(&url).await.unwrap();

@@ -23,7 +23,7 @@ fn job(url: &str, id: &str) -> Value {
 #[test]
 fn sigkill_mid_job_then_restart_resumes_from_the_checkpoint_and_finishes_once() {
     let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("crash.sqlite");
+    let db = fresh_database(dir.path(), "crash");
     let (mut child, url) = spawn_binary(&db, &ENV);
     let id = one_job(&url, 300.0);
     wait_until(Duration::from_secs(60), || {
@@ -60,7 +60,7 @@ fn sigkill_mid_job_then_restart_resumes_from_the_checkpoint_and_finishes_once() 
 #[test]
 fn sigterm_checkpoints_releases_the_job_and_exits() {
     let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("term.sqlite");
+    let db = fresh_database(dir.path(), "term");
     let (mut child, url) = spawn_binary(&db, &ENV);
     let id = one_job(&url, 3000.0);
     wait_until(Duration::from_secs(30), || job(&url, &id)["progress"].as_f64().unwrap() > 0.02);
@@ -92,7 +92,7 @@ fn sigterm_checkpoints_releases_the_job_and_exits() {
 #[test]
 fn six_sigkills_at_random_moments_leave_every_job_succeeded_and_bit_identical() {
     let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("kills.sqlite");
+    let db = fresh_database(dir.path(), "kills");
     let (mut child, mut url) = spawn_binary(&db, &ENV);
     let (st, v) = post(
         &url,

@@ -26,7 +26,7 @@ fn rate(url: &str, ids: &[String], over: Duration) -> f64 {
 #[ignore]
 fn fifty_clients_polling_for_30_s_see_no_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let (mut child, url) = spawn_binary(&dir.path().join("load.sqlite"), &[("RHEOSWEEP_PROGRESS_EVERY_S", "0.2")]);
+    let (mut child, url) = spawn_binary(&fresh_database(dir.path(), "load"), &[("RHEOSWEEP_PROGRESS_EVERY_S", "0.2")]);
     // Jobs long enough to outlast the whole measurement (R0 = 10: ~20 s each on one core).
     let (st, v) = post(
         &url,

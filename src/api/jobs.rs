@@ -25,6 +25,7 @@ pub async fn get(State(s): State<AppState>, Path(id): Path<String>) -> Result<Js
         strain: job.strain,
         eta_so_far: job.eta_so_far,
         attempt: job.attempt,
+        owner: job.owner,
         checkpoint_step: job.checkpoint_step,
         cost: job.cost,
         created_at: job.created_at,

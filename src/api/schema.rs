@@ -220,6 +220,8 @@ pub struct JobView {
     pub eta_so_far: Option<f64>,
     /// Claims so far.
     pub attempt: i64,
+    /// The worker running the job (`host:pid:nonce:wN`), while it runs.
+    pub owner: Option<String>,
     /// Step of the stored checkpoint.
     pub checkpoint_step: Option<i64>,
     /// Lattice updates of the whole run.

@@ -3,7 +3,9 @@ mod bench;
 pub mod reproduce;
 pub mod run;
 pub mod serve;
+pub mod slurm;
 pub mod sweep;
+pub mod worker;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,6 +21,10 @@ struct Cli {
 enum Command {
     /// Run the sweep server (HTTP API, workers) with its SQLite database.
     Serve(serve::ServeArgs),
+    /// Job threads without the API, against a shared database (PostgreSQL), on any host.
+    Worker(worker::WorkerArgs),
+    /// Print a Slurm job-array batch script that runs workers against the configured database.
+    SlurmScript(slurm::SlurmArgs),
     /// Run one simulation (progress bar on stderr).
     Run(run::RunArgs),
     /// Client of a running server: submit, status, curve, cancel.
@@ -76,6 +82,8 @@ pub fn main() -> ExitCode {
     match cli.command {
         Command::Serve(a) => serve::run(&a),
         Command::Run(a) => run::run(&a),
+        Command::Worker(a) => worker::run(&a),
+        Command::SlurmScript(a) => slurm::run(&a),
         Command::Presets => presets(),
         Command::Sweep(a) => sweep::run(&a),
         Command::Health { server } => health(&server),

@@ -1,5 +1,5 @@
 //! Job states and who moves them (DESIGN.md §5). The enum mirrors the `job_state` CHECK of
-//! migrations/0001_init.sql.
+//! migrations/{sqlite,postgres}/0001_init.sql.
 //!
 //! ```text
 //! queued ──claim──▶ running ──▶ succeeded | failed | cancelled
@@ -92,7 +92,7 @@ mod tests {
 
     #[test]
     fn states_match_the_sql_check_constraint() {
-        let sql = include_str!("../../migrations/0001_init.sql");
+        let sql = include_str!("../../migrations/sqlite/0001_init.sql");
         let check = sql.split("CONSTRAINT job_state CHECK (state IN (").nth(1).unwrap().split("))").next().unwrap();
         let listed: Vec<&str> = check.split(',').map(|s| s.trim().trim_matches('\'')).collect();
         let ours: Vec<&str> = JobState::ALL.iter().map(|s| s.as_str()).collect();

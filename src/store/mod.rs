@@ -1,18 +1,27 @@
-//! Storage of sweeps, jobs, results, series, snapshots and checkpoints in SQLite (sqlx).
+//! Storage of sweeps, jobs, results, series, snapshots and checkpoints, in SQLite or PostgreSQL
+//! (sqlx), chosen by the database URL (`sqlite://PATH` or `postgres://…`).
 //!
-//! Connection options set on every connection: WAL, a busy timeout, foreign keys. Every write
-//! runs in `BEGIN IMMEDIATE` (the write lock is taken up front, so concurrent writers wait on
-//! the busy timeout instead of failing on a snapshot upgrade). A claim is one
-//! `UPDATE … RETURNING`. Finishing, checkpointing and heartbeats are fenced by the owner:
-//! they change nothing unless the caller still owns the running job.
+//! Both backends share one schema (migrations/sqlite and migrations/postgres are twins) and,
+//! with `$N` placeholders (which SQLite accepts too), the text of every query but the few in
+//! [`Dialect`]. Each method's body is compiled once per backend by `on_backend!`.
+//!
+//! SQLite: WAL, a busy timeout and foreign keys on every connection; every write runs in
+//! `BEGIN IMMEDIATE` (the write lock is taken up front, so concurrent writers wait on the busy
+//! timeout instead of failing on a snapshot upgrade). PostgreSQL: READ COMMITTED; a claim takes
+//! its row with `FOR UPDATE SKIP LOCKED`, so workers on many hosts never wait on each other,
+//! and submissions are serialised by a transaction-scoped advisory lock (two sweeps sharing a
+//! new point must not both insert it). On both, a claim is one `UPDATE … RETURNING`, and
+//! finishing, checkpointing and heartbeats are fenced by the owner: they change nothing unless
+//! the caller still owns the running job.
 use crate::input::Accuracy;
 use crate::queue::{Counts, JobState};
 use crate::sweep::{Point, SweepSpec};
 use crate::time::{now_ms, now_rfc3339};
 use serde_json::{json, Value};
-use sqlx::sqlite::{Sqlite, SqliteArguments};
+use sqlx::postgres::{PgPool, PgPoolOptions};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::{Row, SqlitePool};
+use std::future::Future;
 use std::str::FromStr;
 use std::time::Duration;
 use vesicle_lbm::Outcome;
@@ -100,6 +109,8 @@ pub struct JobRow {
     pub eta_so_far: Option<f64>,
     /// Claims so far.
     pub attempt: i64,
+    /// The worker running it, while it runs.
+    pub owner: Option<String>,
     /// Error object of a failed job.
     pub error: Option<Value>,
     /// Step of the stored checkpoint, if any.
@@ -117,18 +128,152 @@ pub struct JobRow {
 /// The database.
 #[derive(Debug, Clone)]
 pub struct Store {
-    pool: SqlitePool,
+    pool: Pool,
+}
+
+#[derive(Debug, Clone)]
+enum Pool {
+    Sqlite(SqlitePool),
+    Postgres(PgPool),
+}
+
+/// Runs `$body` with `$p` bound to the pool of whichever backend the store has; the body is
+/// compiled once per backend, so the same query code serves both.
+macro_rules! on_backend {
+    ($self:ident, $p:ident => $body:expr) => {
+        match &$self.pool {
+            Pool::Sqlite($p) => $body,
+            Pool::Postgres($p) => $body,
+        }
+    };
+}
+
+/// One write statement in its own write transaction; rows affected.
+macro_rules! write_one {
+    ($self:ident, $sql:expr $(, $arg:expr)* $(,)?) => {
+        on_backend!($self, p => {
+            let mut tx = p.begin_write().await?;
+            let n = sqlx::query($sql)$(.bind($arg))*.execute(&mut *tx).await?.rows_affected();
+            tx.commit().await?;
+            n
+        })
+    };
+}
+
+/// What differs between the backends: how a write transaction begins, and the few statements
+/// whose SQL cannot be shared.
+trait Dialect {
+    type Db: sqlx::Database;
+    /// Begins a transaction that will write.
+    fn begin_write(&self) -> impl Future<Output = Result<sqlx::Transaction<'static, Self::Db>, sqlx::Error>> + Send;
+    /// Serialises submissions (SQLite: `BEGIN IMMEDIATE` already does).
+    const SUBMIT_LOCK: Option<&'static str>;
+    /// Claims the next queued job: $1 owner, $2 lease end (unix ms), $3 now (RFC 3339).
+    const CLAIM: &'static str;
+    /// Raises a job's priority to at least $1: $2 job.
+    const RAISE_PRIORITY: &'static str;
+    /// Queues a failed or cancelled job again, priority at least $1: $2 job.
+    const REQUEUE: &'static str;
+    /// Mean `mlups` of the latest 50 results.
+    const MEASURED_MLUPS: &'static str;
+    /// Sum of `cost` and of the results' `wall_seconds` over succeeded jobs.
+    const DONE_WORK: &'static str;
+}
+
+impl Dialect for SqlitePool {
+    type Db = sqlx::Sqlite;
+    fn begin_write(
+        &self,
+    ) -> impl Future<Output = Result<sqlx::Transaction<'static, sqlx::Sqlite>, sqlx::Error>> + Send {
+        self.begin_with("BEGIN IMMEDIATE")
+    }
+    const SUBMIT_LOCK: Option<&'static str> = None;
+    const CLAIM: &'static str =
+        "UPDATE jobs SET state = 'running', owner = $1, lease_until = $2, attempt = attempt + 1, \
+         started_at = COALESCE(started_at, $3) \
+         WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY priority DESC, created_at, id LIMIT 1) \
+         RETURNING id, params, attempt";
+    const RAISE_PRIORITY: &'static str = "UPDATE jobs SET priority = MAX(priority, $1) WHERE id = $2";
+    const REQUEUE: &'static str = "UPDATE jobs SET state = 'queued', error = NULL, owner = NULL, lease_until = NULL, \
+         finished_at = NULL, priority = MAX(priority, $1) WHERE id = $2";
+    const MEASURED_MLUPS: &'static str =
+        "SELECT AVG(m) FROM (SELECT json_extract(result, '$.mlups') AS m FROM results \
+         WHERE json_extract(result, '$.mlups') > 0 ORDER BY created_at DESC LIMIT 50)";
+    const DONE_WORK: &'static str =
+        "SELECT COALESCE(SUM(j.cost), 0), COALESCE(SUM(json_extract(r.result, '$.wall_seconds')), 0) \
+         FROM jobs j JOIN results r ON r.job_id = j.id";
+}
+
+impl Dialect for PgPool {
+    type Db = sqlx::Postgres;
+    fn begin_write(
+        &self,
+    ) -> impl Future<Output = Result<sqlx::Transaction<'static, sqlx::Postgres>, sqlx::Error>> + Send {
+        self.begin()
+    }
+    // Any constant key works; it only has to be the same in every process.
+    const SUBMIT_LOCK: Option<&'static str> = Some("SELECT pg_advisory_xact_lock(7250001)");
+    const CLAIM: &'static str =
+        "UPDATE jobs SET state = 'running', owner = $1, lease_until = $2, attempt = attempt + 1, \
+         started_at = COALESCE(started_at, $3) \
+         WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY priority DESC, created_at, id LIMIT 1 \
+                     FOR UPDATE SKIP LOCKED) \
+         RETURNING id, params, attempt";
+    const RAISE_PRIORITY: &'static str = "UPDATE jobs SET priority = GREATEST(priority, $1) WHERE id = $2";
+    const REQUEUE: &'static str = "UPDATE jobs SET state = 'queued', error = NULL, owner = NULL, lease_until = NULL, \
+         finished_at = NULL, priority = GREATEST(priority, $1) WHERE id = $2";
+    const MEASURED_MLUPS: &'static str = "SELECT AVG(m) FROM (SELECT (result::jsonb ->> 'mlups')::double precision AS m \
+         FROM results WHERE (result::jsonb ->> 'mlups')::double precision > 0 ORDER BY created_at DESC LIMIT 50) AS latest";
+    const DONE_WORK: &'static str = "SELECT COALESCE(SUM(j.cost), 0), \
+         COALESCE(SUM((r.result::jsonb ->> 'wall_seconds')::double precision), 0) \
+         FROM jobs j JOIN results r ON r.job_id = j.id";
+}
+
+/// Statement text of the backend of `_p` (lets a body compiled for both pick its dialect).
+fn dialect<P: Dialect>(_p: &P) -> DialectSql {
+    DialectSql {
+        submit_lock: P::SUBMIT_LOCK,
+        claim: P::CLAIM,
+        raise_priority: P::RAISE_PRIORITY,
+        requeue: P::REQUEUE,
+        measured_mlups: P::MEASURED_MLUPS,
+        done_work: P::DONE_WORK,
+    }
+}
+
+struct DialectSql {
+    submit_lock: Option<&'static str>,
+    claim: &'static str,
+    raise_priority: &'static str,
+    requeue: &'static str,
+    measured_mlups: &'static str,
+    done_work: &'static str,
 }
 
 fn sqlite_path(url: &str) -> Result<&str, StoreError> {
-    url.strip_prefix("sqlite://")
-        .or_else(|| url.strip_prefix("sqlite:"))
-        .ok_or_else(|| StoreError::Config(format!("unsupported database URL {url:?} (expected sqlite://PATH)")))
+    url.strip_prefix("sqlite://").or_else(|| url.strip_prefix("sqlite:")).ok_or_else(|| {
+        StoreError::Config(format!(
+            "unsupported database URL {:?} (expected sqlite://PATH or postgres://USER@HOST/DB)",
+            crate::config::redact_url(url)
+        ))
+    })
+}
+
+/// Whether a database URL names PostgreSQL.
+pub fn is_postgres_url(url: &str) -> bool {
+    url.starts_with("postgres://") || url.starts_with("postgresql://")
 }
 
 impl Store {
-    /// Opens (creating the file and its folder) and migrates.
+    /// Opens and migrates: SQLite (creating the file and its folder) or PostgreSQL (the database
+    /// must exist; migrations take an advisory lock, so many workers may start at once).
     pub async fn open(url: &str) -> Result<Store, StoreError> {
+        if is_postgres_url(url) {
+            let pool =
+                PgPoolOptions::new().max_connections(8).acquire_timeout(Duration::from_secs(30)).connect(url).await?;
+            sqlx::migrate!("./migrations/postgres").run(&pool).await?;
+            return Ok(Store { pool: Pool::Postgres(pool) });
+        }
         let path = sqlite_path(url)?;
         if let Some(dir) = std::path::Path::new(path).parent() {
             if !dir.as_os_str().is_empty() {
@@ -143,21 +288,21 @@ impl Store {
             .busy_timeout(Duration::from_secs(10))
             .foreign_keys(true);
         let pool = SqlitePoolOptions::new().max_connections(8).connect_with(opts).await?;
-        sqlx::migrate!("./migrations").run(&pool).await?;
-        Ok(Store { pool })
+        sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
+        Ok(Store { pool: Pool::Sqlite(pool) })
+    }
+
+    /// "sqlite" or "postgres".
+    pub fn backend(&self) -> &'static str {
+        match self.pool {
+            Pool::Sqlite(_) => "sqlite",
+            Pool::Postgres(_) => "postgres",
+        }
     }
 
     /// Whether the database answers.
     pub async fn healthy(&self) -> bool {
-        sqlx::query("SELECT 1").fetch_one(&self.pool).await.is_ok()
-    }
-
-    /// Runs one write statement in its own `BEGIN IMMEDIATE` transaction; rows affected.
-    async fn write_one(&self, q: sqlx::query::Query<'_, Sqlite, SqliteArguments>) -> Result<u64, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let n = q.execute(&mut *tx).await?.rows_affected();
-        tx.commit().await?;
-        Ok(n)
+        on_backend!(self, p => sqlx::query("SELECT 1").fetch_one(p).await.is_ok())
     }
 
     /// Stores a sweep and its jobs; existing jobs are shared (DESIGN.md §5).
@@ -171,90 +316,90 @@ impl Store {
             Accuracy::Standard => "standard",
             Accuracy::Paper => "paper",
         });
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        sqlx::query(
-            "INSERT INTO sweeps (id, name, created_at, base, axes, accuracy, priority) VALUES (?, ?, ?, ?, ?, ?, ?)",
-        )
-        .bind(&id)
-        .bind(&spec.name)
-        .bind(&now)
-        .bind(Value::Object(spec.base.clone()).to_string())
-        .bind(Value::Object(axes).to_string())
-        .bind(accuracy)
-        .bind(spec.priority)
-        .execute(&mut *tx)
-        .await?;
+        let base = Value::Object(spec.base.clone()).to_string();
+        let axes = Value::Object(axes).to_string();
         let mut cached = 0;
-        for p in points {
-            let job = p.job_id.to_string();
-            let state: Option<String> = sqlx::query("SELECT state FROM jobs WHERE id = ?")
-                .bind(&job)
-                .fetch_optional(&mut *tx)
-                .await?
-                .map(|r| r.get(0));
-            match state.as_deref().and_then(JobState::parse) {
-                None => {
-                    sqlx::query(
-                        "INSERT INTO jobs (id, identity, params, derived, warnings, priority, cost, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                    )
+        on_backend!(self, p => {
+            let sql = dialect(p);
+            let mut tx = p.begin_write().await?;
+            if let Some(lock) = sql.submit_lock {
+                sqlx::query(lock).execute(&mut *tx).await?;
+            }
+            sqlx::query(
+                "INSERT INTO sweeps (id, name, created_at, base, axes, accuracy, priority) VALUES ($1, $2, $3, $4, $5, $6, $7)",
+            )
+            .bind(&id)
+            .bind(&spec.name)
+            .bind(&now)
+            .bind(&base)
+            .bind(&axes)
+            .bind(accuracy)
+            .bind(spec.priority)
+            .execute(&mut *tx)
+            .await?;
+            for pt in points {
+                let job = pt.job_id.to_string();
+                let state: Option<String> = sqlx::query("SELECT state FROM jobs WHERE id = $1")
                     .bind(&job)
-                    .bind(&p.identity)
-                    .bind(serde_json::to_string(&p.params)?)
-                    .bind(serde_json::to_string(&p.derived)?)
-                    .bind(serde_json::to_string(&p.warnings)?)
-                    .bind(spec.priority)
-                    .bind(p.cost)
-                    .bind(&now)
-                    .execute(&mut *tx)
-                    .await?;
-                }
-                Some(JobState::Succeeded | JobState::Queued | JobState::Running) => {
-                    cached += 1;
-                    sqlx::query("UPDATE jobs SET priority = MAX(priority, ?) WHERE id = ?")
-                        .bind(spec.priority)
+                    .fetch_optional(&mut *tx)
+                    .await?
+                    .map(|r| r.get(0));
+                match state.as_deref().and_then(JobState::parse) {
+                    None => {
+                        sqlx::query(
+                            "INSERT INTO jobs (id, identity, params, derived, warnings, priority, cost, created_at) \
+                             VALUES ($1, $2, $3, $4, $5, $6, $7, $8)",
+                        )
                         .bind(&job)
+                        .bind(&pt.identity)
+                        .bind(serde_json::to_string(&pt.params)?)
+                        .bind(serde_json::to_string(&pt.derived)?)
+                        .bind(serde_json::to_string(&pt.warnings)?)
+                        .bind(spec.priority)
+                        .bind(pt.cost)
+                        .bind(&now)
                         .execute(&mut *tx)
                         .await?;
+                    }
+                    Some(JobState::Succeeded | JobState::Queued | JobState::Running) => {
+                        cached += 1;
+                        sqlx::query(sql.raise_priority).bind(spec.priority).bind(&job).execute(&mut *tx).await?;
+                    }
+                    Some(JobState::Failed | JobState::Cancelled) => {
+                        // Failed and cancelled points are not cached: queue them again.
+                        sqlx::query(sql.requeue).bind(spec.priority).bind(&job).execute(&mut *tx).await?;
+                    }
                 }
-                Some(JobState::Failed | JobState::Cancelled) => {
-                    // Failed and cancelled points are not cached: queue them again.
-                    sqlx::query(
-                        "UPDATE jobs SET state = 'queued', error = NULL, owner = NULL, lease_until = NULL, finished_at = NULL, priority = MAX(priority, ?) WHERE id = ?",
-                    )
-                    .bind(spec.priority)
-                    .bind(&job)
-                    .execute(&mut *tx)
-                    .await?;
-                }
-            }
-            sqlx::query("INSERT OR IGNORE INTO sweep_jobs (sweep_id, job_id, point) VALUES (?, ?, ?)")
+                sqlx::query(
+                    "INSERT INTO sweep_jobs (sweep_id, job_id, point) VALUES ($1, $2, $3) ON CONFLICT DO NOTHING",
+                )
                 .bind(&id)
                 .bind(&job)
-                .bind(p.index as i64)
+                .bind(pt.index as i64)
                 .execute(&mut *tx)
                 .await?;
-        }
-        tx.commit().await?;
+            }
+            tx.commit().await?;
+        });
         Ok(Submitted { id, jobs: points.len(), cached })
     }
 
     /// Claims the next queued job for `owner` under a lease of `lease_ms`.
     pub async fn claim(&self, owner: &str, lease_ms: i64) -> Result<Option<Claimed>, StoreError> {
         let now = now_ms();
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let row = sqlx::query(
-            "UPDATE jobs SET state = 'running', owner = ?1, lease_until = ?2, attempt = attempt + 1, \
-             started_at = COALESCE(started_at, ?3) \
-             WHERE id = (SELECT id FROM jobs WHERE state = 'queued' ORDER BY priority DESC, created_at, id LIMIT 1) \
-             RETURNING id, params, attempt",
-        )
-        .bind(owner)
-        .bind(now + lease_ms)
-        .bind(now_rfc3339())
-        .fetch_optional(&mut *tx)
-        .await?;
-        tx.commit().await?;
-        Ok(row.map(|r| Claimed { id: r.get(0), params: r.get(1), attempt: r.get(2) }))
+        let row = on_backend!(self, p => {
+            let mut tx = p.begin_write().await?;
+            let row = sqlx::query(dialect(p).claim)
+                .bind(owner)
+                .bind(now + lease_ms)
+                .bind(now_rfc3339())
+                .fetch_optional(&mut *tx)
+                .await?
+                .map(|r| Claimed { id: r.get(0), params: r.get(1), attempt: r.get(2) });
+            tx.commit().await?;
+            row
+        });
+        Ok(row)
     }
 
     /// Renews the lease and records progress. False when the caller no longer owns the running
@@ -270,58 +415,62 @@ impl Store {
         strain: f64,
         eta: Option<f64>,
     ) -> Result<bool, StoreError> {
-        let q = sqlx::query(
-            "UPDATE jobs SET lease_until = ?, progress = ?, step = ?, strain = ?, eta_so_far = ? \
-             WHERE id = ? AND owner = ? AND state = 'running'",
-        )
-        .bind(now_ms() + lease_ms)
-        .bind(progress)
-        .bind(step as i64)
-        .bind(strain)
-        .bind(eta)
-        .bind(id)
-        .bind(owner);
-        Ok(self.write_one(q).await? == 1)
+        let n = write_one!(
+            self,
+            "UPDATE jobs SET lease_until = $1, progress = $2, step = $3, strain = $4, eta_so_far = $5 \
+             WHERE id = $6 AND owner = $7 AND state = 'running'",
+            now_ms() + lease_ms,
+            progress,
+            step as i64,
+            strain,
+            eta,
+            id,
+            owner,
+        );
+        Ok(n == 1)
     }
 
     /// Stores a checkpoint (fenced by the owner). False if the caller lost the job.
     pub async fn save_checkpoint(&self, id: &str, owner: &str, step: u64, data: &[u8]) -> Result<bool, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let owned: Option<i64> = sqlx::query("SELECT 1 FROM jobs WHERE id = ? AND owner = ? AND state = 'running'")
-            .bind(id)
-            .bind(owner)
-            .fetch_optional(&mut *tx)
-            .await?
-            .map(|r| r.get(0));
-        if owned.is_none() {
-            return Ok(false);
-        }
-        sqlx::query(
-            "INSERT INTO checkpoints (job_id, step, data, created_at) VALUES (?, ?, ?, ?) \
-             ON CONFLICT (job_id) DO UPDATE SET step = excluded.step, data = excluded.data, created_at = excluded.created_at",
-        )
-        .bind(id)
-        .bind(step as i64)
-        .bind(data)
-        .bind(now_rfc3339())
-        .execute(&mut *tx)
-        .await?;
-        tx.commit().await?;
-        Ok(true)
+        let now = now_rfc3339();
+        let stored = on_backend!(self, p => {
+            let mut tx = p.begin_write().await?;
+            let owned = sqlx::query("SELECT id FROM jobs WHERE id = $1 AND owner = $2 AND state = 'running'")
+                .bind(id)
+                .bind(owner)
+                .fetch_optional(&mut *tx)
+                .await?
+                .is_some();
+            if owned {
+                sqlx::query(
+                    "INSERT INTO checkpoints (job_id, step, data, created_at) VALUES ($1, $2, $3, $4) \
+                     ON CONFLICT (job_id) DO UPDATE SET step = excluded.step, data = excluded.data, created_at = excluded.created_at",
+                )
+                .bind(id)
+                .bind(step as i64)
+                .bind(data)
+                .bind(&now)
+                .execute(&mut *tx)
+                .await?;
+                tx.commit().await?;
+            }
+            owned
+        });
+        Ok(stored)
     }
 
     /// The stored checkpoint of a job.
     pub async fn load_checkpoint(&self, id: &str) -> Result<Option<Vec<u8>>, StoreError> {
-        Ok(sqlx::query("SELECT data FROM checkpoints WHERE job_id = ?")
+        Ok(on_backend!(self, p => sqlx::query("SELECT data FROM checkpoints WHERE job_id = $1")
             .bind(id)
-            .fetch_optional(&self.pool)
+            .fetch_optional(p)
             .await?
-            .map(|r| r.get(0)))
+            .map(|r| r.get(0))))
     }
 
     /// Drops a job's checkpoint (it could not be resumed).
     pub async fn drop_checkpoint(&self, id: &str) -> Result<(), StoreError> {
-        self.write_one(sqlx::query("DELETE FROM checkpoints WHERE job_id = ?").bind(id)).await?;
+        write_one!(self, "DELETE FROM checkpoints WHERE job_id = $1", id);
         Ok(())
     }
 
@@ -335,248 +484,302 @@ impl Store {
             .iter()
             .map(|s| Ok((s.strain, serde_json::to_string(s)?)))
             .collect::<Result<_, serde_json::Error>>()?;
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let n = sqlx::query(
-            "UPDATE jobs SET state = 'succeeded', owner = NULL, lease_until = NULL, progress = 1, step = ?, strain = ?, \
-             finished_at = ?, error = NULL WHERE id = ? AND owner = ? AND state = 'running'",
-        )
-        .bind(out.result.steps as i64)
-        .bind(out.result.strain_reached)
-        .bind(now_rfc3339())
-        .bind(id)
-        .bind(owner)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        if n != 1 {
-            tx.rollback().await?;
-            return Ok(false);
-        }
-        sqlx::query("INSERT INTO results (job_id, result, created_at) VALUES (?, ?, ?)")
+        let now = now_rfc3339();
+        let done = on_backend!(self, p => {
+            let mut tx = p.begin_write().await?;
+            let n = sqlx::query(
+                "UPDATE jobs SET state = 'succeeded', owner = NULL, lease_until = NULL, progress = 1, step = $1, strain = $2, \
+                 finished_at = $3, error = NULL WHERE id = $4 AND owner = $5 AND state = 'running'",
+            )
+            .bind(out.result.steps as i64)
+            .bind(out.result.strain_reached)
+            .bind(&now)
             .bind(id)
-            .bind(result)
-            .bind(now_rfc3339())
+            .bind(owner)
             .execute(&mut *tx)
-            .await?;
-        sqlx::query("INSERT OR REPLACE INTO series (job_id, series) VALUES (?, ?)")
-            .bind(id)
-            .bind(series)
-            .execute(&mut *tx)
-            .await?;
-        sqlx::query("DELETE FROM snapshots WHERE job_id = ?").bind(id).execute(&mut *tx).await?;
-        for (i, (strain, s)) in snaps.iter().enumerate() {
-            sqlx::query("INSERT INTO snapshots (job_id, idx, strain, snapshot) VALUES (?, ?, ?, ?)")
+            .await?
+            .rows_affected();
+            if n == 1 {
+                sqlx::query("INSERT INTO results (job_id, result, created_at) VALUES ($1, $2, $3)")
+                    .bind(id)
+                    .bind(&result)
+                    .bind(&now)
+                    .execute(&mut *tx)
+                    .await?;
+                sqlx::query(
+                    "INSERT INTO series (job_id, series) VALUES ($1, $2) \
+                     ON CONFLICT (job_id) DO UPDATE SET series = excluded.series",
+                )
                 .bind(id)
-                .bind(i as i64)
-                .bind(strain)
-                .bind(s)
+                .bind(&series)
                 .execute(&mut *tx)
                 .await?;
-        }
-        sqlx::query("DELETE FROM checkpoints WHERE job_id = ?").bind(id).execute(&mut *tx).await?;
-        tx.commit().await?;
-        Ok(true)
+                sqlx::query("DELETE FROM snapshots WHERE job_id = $1").bind(id).execute(&mut *tx).await?;
+                for (i, (strain, s)) in snaps.iter().enumerate() {
+                    sqlx::query("INSERT INTO snapshots (job_id, idx, strain, snapshot) VALUES ($1, $2, $3, $4)")
+                        .bind(id)
+                        .bind(i as i64)
+                        .bind(strain)
+                        .bind(s)
+                        .execute(&mut *tx)
+                        .await?;
+                }
+                sqlx::query("DELETE FROM checkpoints WHERE job_id = $1").bind(id).execute(&mut *tx).await?;
+                tx.commit().await?;
+            } else {
+                tx.rollback().await?;
+            }
+            n == 1
+        });
+        Ok(done)
     }
 
     /// Records a failure with its error object. Fenced like `finish_success`.
     pub async fn finish_failure(&self, id: &str, owner: &str, error: &Value) -> Result<bool, StoreError> {
-        let q = sqlx::query(
-            "UPDATE jobs SET state = 'failed', owner = NULL, lease_until = NULL, error = ?, finished_at = ? \
-             WHERE id = ? AND owner = ? AND state = 'running'",
-        )
-        .bind(error.to_string())
-        .bind(now_rfc3339())
-        .bind(id)
-        .bind(owner);
-        Ok(self.write_one(q).await? == 1)
+        let n = write_one!(
+            self,
+            "UPDATE jobs SET state = 'failed', owner = NULL, lease_until = NULL, error = $1, finished_at = $2 \
+             WHERE id = $3 AND owner = $4 AND state = 'running'",
+            error.to_string(),
+            now_rfc3339(),
+            id,
+            owner,
+        );
+        Ok(n == 1)
     }
 
     /// Gives a running job back to the queue (worker shutdown). Fenced.
     pub async fn release(&self, id: &str, owner: &str) -> Result<bool, StoreError> {
-        let q = sqlx::query(
-            "UPDATE jobs SET state = 'queued', owner = NULL, lease_until = NULL WHERE id = ? AND owner = ? AND state = 'running'",
-        )
-        .bind(id)
-        .bind(owner);
-        Ok(self.write_one(q).await? == 1)
+        let n = write_one!(
+            self,
+            "UPDATE jobs SET state = 'queued', owner = NULL, lease_until = NULL \
+             WHERE id = $1 AND owner = $2 AND state = 'running'",
+            id,
+            owner,
+        );
+        Ok(n == 1)
     }
 
     /// Re-queues running jobs whose lease expired, or whose owner `dead(owner)` says is gone.
     /// Returns how many.
     pub async fn reap(&self, dead: impl Fn(&str) -> bool) -> Result<u64, StoreError> {
         let now = now_ms();
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let running: Vec<(String, String, i64)> =
-            sqlx::query("SELECT id, owner, lease_until FROM jobs WHERE state = 'running'")
-                .fetch_all(&mut *tx)
-                .await?
-                .into_iter()
-                .map(|r| (r.get(0), r.get(1), r.get(2)))
-                .collect();
-        let mut n = 0;
-        for (id, owner, lease) in running {
-            if lease < now || dead(&owner) {
-                n += sqlx::query(
-                    "UPDATE jobs SET state = 'queued', owner = NULL, lease_until = NULL WHERE id = ? AND owner = ? AND state = 'running'",
-                )
-                .bind(&id)
-                .bind(&owner)
-                .execute(&mut *tx)
-                .await?
-                .rows_affected();
+        let n = on_backend!(self, p => {
+            let mut tx = p.begin_write().await?;
+            let running: Vec<(String, String, i64)> =
+                sqlx::query("SELECT id, owner, lease_until FROM jobs WHERE state = 'running'")
+                    .fetch_all(&mut *tx)
+                    .await?
+                    .into_iter()
+                    .map(|r| (r.get(0), r.get(1), r.get(2)))
+                    .collect();
+            let mut n = 0;
+            for (id, owner, lease) in running {
+                if lease < now || dead(&owner) {
+                    // Fenced on the owner: a worker that renewed its lease meanwhile keeps its job.
+                    n += sqlx::query(
+                        "UPDATE jobs SET state = 'queued', owner = NULL, lease_until = NULL \
+                         WHERE id = $1 AND owner = $2 AND state = 'running' AND lease_until = $3",
+                    )
+                    .bind(&id)
+                    .bind(&owner)
+                    .bind(lease)
+                    .execute(&mut *tx)
+                    .await?
+                    .rows_affected();
+                }
             }
-        }
-        tx.commit().await?;
+            tx.commit().await?;
+            n
+        });
         Ok(n)
     }
 
     /// Cancels a sweep: its queued and running jobs that no other uncancelled sweep needs.
     /// None if the sweep does not exist.
     pub async fn cancel_sweep(&self, sweep: &str) -> Result<Option<Counts>, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let n = sqlx::query("UPDATE sweeps SET cancelled = 1 WHERE id = ?")
-            .bind(sweep)
-            .execute(&mut *tx)
-            .await?
-            .rows_affected();
-        if n == 0 {
+        let now = now_rfc3339();
+        let found = on_backend!(self, p => {
+            let mut tx = p.begin_write().await?;
+            let n = sqlx::query("UPDATE sweeps SET cancelled = 1 WHERE id = $1")
+                .bind(sweep)
+                .execute(&mut *tx)
+                .await?
+                .rows_affected();
+            if n == 1 {
+                sqlx::query(
+                    "UPDATE jobs SET state = 'cancelled', owner = NULL, lease_until = NULL, finished_at = $1 \
+                     WHERE state IN ('queued', 'running') \
+                     AND id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = $2) \
+                     AND NOT EXISTS (SELECT 1 FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id \
+                                     WHERE sj.job_id = jobs.id AND s.id <> $2 AND s.cancelled = 0)",
+                )
+                .bind(&now)
+                .bind(sweep)
+                .execute(&mut *tx)
+                .await?;
+            }
+            tx.commit().await?;
+            n == 1
+        });
+        if !found {
             return Ok(None);
         }
-        sqlx::query(
-            "UPDATE jobs SET state = 'cancelled', owner = NULL, lease_until = NULL, finished_at = ?1 \
-             WHERE state IN ('queued', 'running') \
-             AND id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?2) \
-             AND NOT EXISTS (SELECT 1 FROM sweep_jobs sj JOIN sweeps s ON s.id = sj.sweep_id \
-                             WHERE sj.job_id = jobs.id AND s.id <> ?2 AND s.cancelled = 0)",
-        )
-        .bind(now_rfc3339())
-        .bind(sweep)
-        .execute(&mut *tx)
-        .await?;
-        tx.commit().await?;
         self.counts(sweep).await.map(Some)
     }
 
     /// Retries a sweep: queues its failed and cancelled jobs again (checkpoints are kept, so a
     /// cancelled job resumes). None if the sweep does not exist.
     pub async fn retry_sweep(&self, sweep: &str) -> Result<Option<Counts>, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let n = sqlx::query("UPDATE sweeps SET cancelled = 0 WHERE id = ?")
-            .bind(sweep)
-            .execute(&mut *tx)
-            .await?
-            .rows_affected();
-        if n == 0 {
+        let found = on_backend!(self, p => {
+            let mut tx = p.begin_write().await?;
+            let n = sqlx::query("UPDATE sweeps SET cancelled = 0 WHERE id = $1")
+                .bind(sweep)
+                .execute(&mut *tx)
+                .await?
+                .rows_affected();
+            if n == 1 {
+                sqlx::query(
+                    "UPDATE jobs SET state = 'queued', error = NULL, finished_at = NULL \
+                     WHERE state IN ('failed', 'cancelled') AND id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = $1)",
+                )
+                .bind(sweep)
+                .execute(&mut *tx)
+                .await?;
+            }
+            tx.commit().await?;
+            n == 1
+        });
+        if !found {
             return Ok(None);
         }
-        sqlx::query(
-            "UPDATE jobs SET state = 'queued', error = NULL, finished_at = NULL \
-             WHERE state IN ('failed', 'cancelled') AND id IN (SELECT job_id FROM sweep_jobs WHERE sweep_id = ?)",
-        )
-        .bind(sweep)
-        .execute(&mut *tx)
-        .await?;
-        tx.commit().await?;
         self.counts(sweep).await.map(Some)
     }
 
     /// A sweep.
     pub async fn sweep(&self, id: &str) -> Result<Option<SweepRow>, StoreError> {
-        let row = sqlx::query(
-            "SELECT id, name, created_at, base, axes, accuracy, priority, cancelled FROM sweeps WHERE id = ?",
-        )
-        .bind(id)
-        .fetch_optional(&self.pool)
-        .await?;
-        row.map(|r| -> Result<SweepRow, StoreError> {
+        let row = on_backend!(self, p => sqlx::query(
+                "SELECT id, name, created_at, base, axes, accuracy, priority, cancelled FROM sweeps WHERE id = $1",
+            )
+            .bind(id)
+            .fetch_optional(p)
+            .await?
+            .map(|r| (r.get(0), r.get(1), r.get(2), r.get::<String, _>(3), r.get::<String, _>(4), r.get(5), r.get(6), r.get::<i64, _>(7))));
+        row.map(|(id, name, created_at, base, axes, accuracy, priority, cancelled)| -> Result<SweepRow, StoreError> {
             Ok(SweepRow {
-                id: r.get(0),
-                name: r.get(1),
-                created_at: r.get(2),
-                base: serde_json::from_str(&r.get::<String, _>(3))?,
-                axes: serde_json::from_str(&r.get::<String, _>(4))?,
-                accuracy: r.get(5),
-                priority: r.get(6),
-                cancelled: r.get::<i64, _>(7) != 0,
+                id,
+                name,
+                created_at,
+                base: serde_json::from_str(&base)?,
+                axes: serde_json::from_str(&axes)?,
+                accuracy,
+                priority,
+                cancelled: cancelled != 0,
             })
         })
         .transpose()
     }
 
-    /// Counts of a sweep's jobs by state.
-    pub async fn counts(&self, sweep: &str) -> Result<Counts, StoreError> {
-        let rows = sqlx::query(
-            "SELECT j.state, COUNT(*) FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id WHERE sj.sweep_id = ? GROUP BY j.state",
-        )
-        .bind(sweep)
-        .fetch_all(&self.pool)
-        .await?;
+    /// (state, count) rows into counts.
+    fn tally(rows: Vec<(String, i64)>) -> Counts {
         let mut c = Counts::default();
-        for r in rows {
-            if let Some(s) = JobState::parse(&r.get::<String, _>(0)) {
-                c.add(s, r.get::<i64, _>(1) as u64);
+        for (s, n) in rows {
+            if let Some(s) = JobState::parse(&s) {
+                c.add(s, n as u64);
             }
         }
-        Ok(c)
+        c
+    }
+
+    /// Counts of a sweep's jobs by state.
+    pub async fn counts(&self, sweep: &str) -> Result<Counts, StoreError> {
+        let rows = on_backend!(self, p => sqlx::query(
+                "SELECT j.state, COUNT(*) FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id \
+                 WHERE sj.sweep_id = $1 GROUP BY j.state",
+            )
+            .bind(sweep)
+            .fetch_all(p)
+            .await?
+            .into_iter()
+            .map(|r| (r.get(0), r.get(1)))
+            .collect());
+        Ok(Self::tally(rows))
     }
 
     /// Progress of a sweep in [0, 1]: finished jobs count 1, the others their progress.
     pub async fn progress(&self, sweep: &str) -> Result<f64, StoreError> {
-        let r = sqlx::query(
-            "SELECT COUNT(*), COALESCE(SUM(CASE WHEN j.state IN ('succeeded', 'failed', 'cancelled') THEN 1.0 ELSE j.progress END), 0) \
-             FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id WHERE sj.sweep_id = ?",
-        )
-        .bind(sweep)
-        .fetch_one(&self.pool)
-        .await?;
-        let (n, s): (i64, f64) = (r.get(0), r.get(1));
+        let (n, s): (i64, f64) = on_backend!(self, p => {
+            let r = sqlx::query(
+                "SELECT COUNT(*), COALESCE(SUM(CASE WHEN j.state IN ('succeeded', 'failed', 'cancelled') THEN 1.0 \
+                 ELSE j.progress END), 0) \
+                 FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id WHERE sj.sweep_id = $1",
+            )
+            .bind(sweep)
+            .fetch_one(p)
+            .await?;
+            (r.get(0), r.get(1))
+        });
         Ok(if n == 0 { 1.0 } else { s / n as f64 })
     }
 
     /// The first column (text) of every row of `sql`, bound to `id`.
     async fn strings(&self, sql: &'static str, id: &str) -> Result<Vec<String>, StoreError> {
-        Ok(sqlx::query(sql).bind(id).fetch_all(&self.pool).await?.into_iter().map(|r| r.get(0)).collect())
+        Ok(
+            on_backend!(self, p => sqlx::query(sql).bind(id).fetch_all(p).await?.into_iter().map(|r| r.get(0)).collect()),
+        )
     }
 
     /// The first column of the row of `sql` bound to `id`, parsed as JSON.
     async fn json_by_id(&self, sql: &'static str, id: &str) -> Result<Option<Value>, StoreError> {
-        let r = sqlx::query(sql).bind(id).fetch_optional(&self.pool).await?;
-        r.map(|r| serde_json::from_str(&r.get::<String, _>(0)).map_err(StoreError::from)).transpose()
+        let text: Option<String> =
+            on_backend!(self, p => sqlx::query(sql).bind(id).fetch_optional(p).await?.map(|r| r.get(0)));
+        text.map(|t| serde_json::from_str(&t).map_err(StoreError::from)).transpose()
     }
 
     /// Job ids of a sweep, in point order.
     pub async fn sweep_jobs(&self, sweep: &str) -> Result<Vec<String>, StoreError> {
-        self.strings("SELECT job_id FROM sweep_jobs WHERE sweep_id = ? ORDER BY point", sweep).await
+        self.strings("SELECT job_id FROM sweep_jobs WHERE sweep_id = $1 ORDER BY point", sweep).await
     }
 
     /// A job.
     pub async fn job(&self, id: &str) -> Result<Option<JobRow>, StoreError> {
-        let row = sqlx::query(
-            "SELECT j.id, j.state, j.params, j.derived, j.warnings, j.progress, j.step, j.strain, j.eta_so_far, j.attempt, j.error, \
-             c.step, j.cost, j.created_at, j.started_at, j.finished_at \
-             FROM jobs j LEFT JOIN checkpoints c ON c.job_id = j.id WHERE j.id = ?",
+        type Raw = (String, String, String, String, String, f64, i64, f64, Option<f64>, i64, Option<String>);
+        type Tail = (Option<i64>, f64, String, Option<String>, Option<String>, Option<String>);
+        let row: Option<(Raw, Tail)> = on_backend!(self, p => sqlx::query(
+            "SELECT j.id, j.state, j.params, j.derived, j.warnings, j.progress, j.step, j.strain, j.eta_so_far, \
+             j.attempt, j.error, c.step, j.cost, j.created_at, j.started_at, j.finished_at, j.owner \
+             FROM jobs j LEFT JOIN checkpoints c ON c.job_id = j.id WHERE j.id = $1",
         )
         .bind(id)
-        .fetch_optional(&self.pool)
-        .await?;
-        row.map(|r| -> Result<JobRow, StoreError> {
+        .fetch_optional(p)
+        .await?
+        .map(|r| {
+            (
+                (r.get(0), r.get(1), r.get(2), r.get(3), r.get(4), r.get(5), r.get(6), r.get(7), r.get(8), r.get(9), r.get(10)),
+                (r.get(11), r.get(12), r.get(13), r.get(14), r.get(15), r.get(16)),
+            )
+        }));
+        row.map(|(raw, tail)| -> Result<JobRow, StoreError> {
+            let (id, state, params, derived, warnings, progress, step, strain, eta_so_far, attempt, error) = raw;
+            let (checkpoint_step, cost, created_at, started_at, finished_at, owner) = tail;
             Ok(JobRow {
-                id: r.get(0),
-                state: JobState::parse(&r.get::<String, _>(1)).unwrap_or(JobState::Queued),
-                params: serde_json::from_str(&r.get::<String, _>(2))?,
-                derived: serde_json::from_str(&r.get::<String, _>(3))?,
-                warnings: serde_json::from_str(&r.get::<String, _>(4))?,
-                progress: r.get(5),
-                step: r.get(6),
-                strain: r.get(7),
-                eta_so_far: r.get(8),
-                attempt: r.get(9),
-                error: r.get::<Option<String>, _>(10).map(|e| serde_json::from_str(&e)).transpose()?,
-                checkpoint_step: r.get(11),
-                cost: r.get(12),
-                created_at: r.get(13),
-                started_at: r.get(14),
-                finished_at: r.get(15),
+                id,
+                state: JobState::parse(&state).unwrap_or(JobState::Queued),
+                params: serde_json::from_str(&params)?,
+                derived: serde_json::from_str(&derived)?,
+                warnings: serde_json::from_str(&warnings)?,
+                progress,
+                step,
+                strain,
+                eta_so_far,
+                attempt,
+                owner,
+                error: error.map(|e| serde_json::from_str(&e)).transpose()?,
+                checkpoint_step,
+                cost,
+                created_at,
+                started_at,
+                finished_at,
             })
         })
         .transpose()
@@ -584,30 +787,37 @@ impl Store {
 
     /// Sweeps containing a job.
     pub async fn job_sweeps(&self, id: &str) -> Result<Vec<String>, StoreError> {
-        self.strings("SELECT sweep_id FROM sweep_jobs WHERE job_id = ? ORDER BY sweep_id", id).await
+        self.strings("SELECT sweep_id FROM sweep_jobs WHERE job_id = $1 ORDER BY sweep_id", id).await
     }
 
     /// A job's result (RunResult JSON).
     pub async fn result(&self, id: &str) -> Result<Option<Value>, StoreError> {
-        self.json_by_id("SELECT result FROM results WHERE job_id = ?", id).await
+        self.json_by_id("SELECT result FROM results WHERE job_id = $1", id).await
     }
 
     /// How many results a job has (exactly one once succeeded).
     pub async fn result_count(&self, id: &str) -> Result<i64, StoreError> {
-        Ok(sqlx::query("SELECT COUNT(*) FROM results WHERE job_id = ?").bind(id).fetch_one(&self.pool).await?.get(0))
+        Ok(on_backend!(self, p => sqlx::query("SELECT COUNT(*) FROM results WHERE job_id = $1")
+            .bind(id)
+            .fetch_one(p)
+            .await?
+            .get(0)))
     }
 
     /// A page of sweeps, newest first, and the total count.
     pub async fn list_sweeps(&self, limit: i64, offset: i64) -> Result<(Vec<SweepRow>, u64), StoreError> {
-        let total: i64 = sqlx::query("SELECT COUNT(*) FROM sweeps").fetch_one(&self.pool).await?.get(0);
-        let ids: Vec<String> = sqlx::query("SELECT id FROM sweeps ORDER BY created_at DESC, id LIMIT ? OFFSET ?")
-            .bind(limit)
-            .bind(offset)
-            .fetch_all(&self.pool)
-            .await?
-            .into_iter()
-            .map(|r| r.get(0))
-            .collect();
+        let (total, ids): (i64, Vec<String>) = on_backend!(self, p => {
+            let total: i64 = sqlx::query("SELECT COUNT(*) FROM sweeps").fetch_one(p).await?.get(0);
+            let ids = sqlx::query("SELECT id FROM sweeps ORDER BY created_at DESC, id LIMIT $1 OFFSET $2")
+                .bind(limit)
+                .bind(offset)
+                .fetch_all(p)
+                .await?
+                .into_iter()
+                .map(|r| r.get(0))
+                .collect();
+            (total, ids)
+        });
         let mut rows = Vec::with_capacity(ids.len());
         for id in ids {
             if let Some(r) = self.sweep(&id).await? {
@@ -620,46 +830,45 @@ impl Store {
     /// Deletes a sweep and the jobs no other sweep uses (with their results, series, snapshots
     /// and checkpoints; a running one's worker notices at its next heartbeat). None if unknown.
     pub async fn delete_sweep(&self, id: &str) -> Result<Option<u64>, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let orphans: Vec<String> = sqlx::query(
-            "SELECT job_id FROM sweep_jobs WHERE sweep_id = ?1 \
-             AND job_id NOT IN (SELECT job_id FROM sweep_jobs WHERE sweep_id <> ?1)",
-        )
-        .bind(id)
-        .fetch_all(&mut *tx)
-        .await?
-        .into_iter()
-        .map(|r| r.get(0))
-        .collect();
-        let n = sqlx::query("DELETE FROM sweeps WHERE id = ?").bind(id).execute(&mut *tx).await?.rows_affected();
-        if n == 0 {
-            return Ok(None);
-        }
-        for j in &orphans {
-            sqlx::query("DELETE FROM jobs WHERE id = ?").bind(j).execute(&mut *tx).await?;
-        }
-        tx.commit().await?;
-        Ok(Some(orphans.len() as u64))
+        let deleted = on_backend!(self, p => {
+            let mut tx = p.begin_write().await?;
+            let orphans: Vec<String> = sqlx::query(
+                "SELECT job_id FROM sweep_jobs WHERE sweep_id = $1 \
+                 AND job_id NOT IN (SELECT job_id FROM sweep_jobs WHERE sweep_id <> $1)",
+            )
+            .bind(id)
+            .fetch_all(&mut *tx)
+            .await?
+            .into_iter()
+            .map(|r| r.get(0))
+            .collect();
+            let n = sqlx::query("DELETE FROM sweeps WHERE id = $1").bind(id).execute(&mut *tx).await?.rows_affected();
+            if n == 1 {
+                for j in &orphans {
+                    sqlx::query("DELETE FROM jobs WHERE id = $1").bind(j).execute(&mut *tx).await?;
+                }
+            }
+            tx.commit().await?;
+            (n == 1).then_some(orphans.len() as u64)
+        });
+        Ok(deleted)
     }
 
     /// (point index, job id, state, result) of every job of a sweep, in point order.
     pub async fn sweep_points(&self, id: &str) -> Result<Vec<(usize, String, String, Option<Value>)>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT sj.point, j.id, j.state, r.result FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id \
-             LEFT JOIN results r ON r.job_id = j.id WHERE sj.sweep_id = ? ORDER BY sj.point",
-        )
-        .bind(id)
-        .fetch_all(&self.pool)
-        .await?;
+        let rows: Vec<(i64, String, String, Option<String>)> = on_backend!(self, p => sqlx::query(
+                "SELECT sj.point, j.id, j.state, r.result FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id \
+                 LEFT JOIN results r ON r.job_id = j.id WHERE sj.sweep_id = $1 ORDER BY sj.point",
+            )
+            .bind(id)
+            .fetch_all(p)
+            .await?
+            .into_iter()
+            .map(|r| (r.get(0), r.get(1), r.get(2), r.get(3)))
+            .collect());
         rows.into_iter()
-            .map(|r| {
-                let result: Option<String> = r.get(3);
-                Ok((
-                    r.get::<i64, _>(0) as usize,
-                    r.get(1),
-                    r.get(2),
-                    result.map(|t| serde_json::from_str(&t)).transpose()?,
-                ))
+            .map(|(point, job, state, result)| {
+                Ok((point as usize, job, state, result.map(|t| serde_json::from_str(&t)).transpose()?))
             })
             .collect()
     }
@@ -668,12 +877,13 @@ impl Store {
     pub async fn states(&self, ids: &[String]) -> Result<Vec<JobState>, StoreError> {
         let mut out = Vec::new();
         for id in ids {
-            if let Some(r) =
-                sqlx::query("SELECT state FROM jobs WHERE id = ?").bind(id).fetch_optional(&self.pool).await?
-            {
-                if let Some(s) = JobState::parse(&r.get::<String, _>(0)) {
-                    out.push(s);
-                }
+            let state: Option<String> = on_backend!(self, p => sqlx::query("SELECT state FROM jobs WHERE id = $1")
+                .bind(id)
+                .fetch_optional(p)
+                .await?
+                .map(|r| r.get(0)));
+            if let Some(s) = state.as_deref().and_then(JobState::parse) {
+                out.push(s);
             }
         }
         Ok(out)
@@ -681,62 +891,55 @@ impl Store {
 
     /// A job's time series (Series JSON).
     pub async fn series(&self, id: &str) -> Result<Option<Value>, StoreError> {
-        self.json_by_id("SELECT series FROM series WHERE job_id = ?", id).await
+        self.json_by_id("SELECT series FROM series WHERE job_id = $1", id).await
     }
 
     /// (index, strain) of a job's snapshots.
     pub async fn snapshot_index(&self, id: &str) -> Result<Vec<(i64, f64)>, StoreError> {
-        Ok(sqlx::query("SELECT idx, strain FROM snapshots WHERE job_id = ? ORDER BY idx")
+        Ok(on_backend!(self, p => sqlx::query("SELECT idx, strain FROM snapshots WHERE job_id = $1 ORDER BY idx")
             .bind(id)
-            .fetch_all(&self.pool)
+            .fetch_all(p)
             .await?
             .into_iter()
             .map(|r| (r.get(0), r.get(1)))
-            .collect())
+            .collect()))
     }
 
     /// One snapshot (Snapshot JSON).
     pub async fn snapshot(&self, id: &str, idx: i64) -> Result<Option<Value>, StoreError> {
-        let r = sqlx::query("SELECT snapshot FROM snapshots WHERE job_id = ? AND idx = ?")
+        let text: Option<String> = on_backend!(self, p => sqlx::query(
+                "SELECT snapshot FROM snapshots WHERE job_id = $1 AND idx = $2",
+            )
             .bind(id)
             .bind(idx)
-            .fetch_optional(&self.pool)
-            .await?;
-        r.map(|r| serde_json::from_str(&r.get::<String, _>(0)).map_err(StoreError::from)).transpose()
+            .fetch_optional(p)
+            .await?
+            .map(|r| r.get(0)));
+        text.map(|t| serde_json::from_str(&t).map_err(StoreError::from)).transpose()
     }
 
     /// Mean MLUPS of the latest 50 results (None before any), for cost estimates.
     pub async fn measured_mlups(&self) -> Result<Option<f64>, StoreError> {
-        let r = sqlx::query(
-            "SELECT AVG(m) FROM (SELECT json_extract(result, '$.mlups') AS m FROM results \
-             WHERE json_extract(result, '$.mlups') > 0 ORDER BY created_at DESC LIMIT 50)",
-        )
-        .fetch_one(&self.pool)
-        .await?;
-        Ok(r.get::<Option<f64>, _>(0))
+        Ok(on_backend!(self, p => sqlx::query(dialect(p).measured_mlups).fetch_one(p).await?.get::<Option<f64>, _>(0)))
     }
 
     /// Jobs by state over the whole database.
     pub async fn global_counts(&self) -> Result<Counts, StoreError> {
-        let rows = sqlx::query("SELECT state, COUNT(*) FROM jobs GROUP BY state").fetch_all(&self.pool).await?;
-        let mut c = Counts::default();
-        for r in rows {
-            if let Some(s) = JobState::parse(&r.get::<String, _>(0)) {
-                c.add(s, r.get::<i64, _>(1) as u64);
-            }
-        }
-        Ok(c)
+        let rows = on_backend!(self, p => sqlx::query("SELECT state, COUNT(*) FROM jobs GROUP BY state")
+            .fetch_all(p)
+            .await?
+            .into_iter()
+            .map(|r| (r.get(0), r.get(1)))
+            .collect());
+        Ok(Self::tally(rows))
     }
 
     /// Lattice updates of all succeeded jobs and their wall seconds (for a throughput gauge).
     pub async fn done_work(&self) -> Result<(f64, f64), StoreError> {
-        let r = sqlx::query(
-            "SELECT COALESCE(SUM(j.cost), 0), COALESCE(SUM(json_extract(r.result, '$.wall_seconds')), 0) \
-             FROM jobs j JOIN results r ON r.job_id = j.id",
-        )
-        .fetch_one(&self.pool)
-        .await?;
-        Ok((r.get(0), r.get(1)))
+        Ok(on_backend!(self, p => {
+            let r = sqlx::query(dialect(p).done_work).fetch_one(p).await?;
+            (r.get(0), r.get(1))
+        }))
     }
 
     /// The error object for an unstable run.

@@ -181,6 +181,7 @@ impl Observer for JobObserver {
 
 /// The running workers.
 pub struct WorkerPool {
+    jobs_done: Arc<std::sync::atomic::AtomicU64>,
     threads: Vec<JoinHandle<()>>,
     shutdown: Arc<AtomicBool>,
     wake: Arc<Wake>,
@@ -195,10 +196,14 @@ struct WorkerContext {
     shutdown: Arc<AtomicBool>,
     wake: Arc<Wake>,
     metrics: Arc<Metrics>,
+    once: bool,
+    jobs_done: Arc<std::sync::atomic::AtomicU64>,
 }
 
 impl WorkerPool {
-    /// Starts `n` worker threads.
+    /// Starts `n` worker threads. With `once`, each exits as soon as it finds the queue empty
+    /// (for batch schedulers); otherwise they wait for work until shut down.
+    #[allow(clippy::too_many_arguments)]
     pub fn start(
         n: usize,
         store: Store,
@@ -207,17 +212,39 @@ impl WorkerPool {
         owner: &str,
         runner: Arc<dyn Runner>,
         metrics: Arc<Metrics>,
+        once: bool,
     ) -> std::io::Result<WorkerPool> {
         let shutdown = Arc::new(AtomicBool::new(false));
         let wake = Arc::new(Wake::default());
-        let ctx = WorkerContext { store, rt, cfg, runner, shutdown: shutdown.clone(), wake: wake.clone(), metrics };
+        let jobs_done = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let ctx = WorkerContext {
+            store,
+            rt,
+            cfg,
+            runner,
+            shutdown: shutdown.clone(),
+            wake: wake.clone(),
+            metrics,
+            once,
+            jobs_done: jobs_done.clone(),
+        };
         let mut threads = Vec::with_capacity(n);
         for i in 0..n {
             let ctx = ctx.clone();
             let me = format!("{owner}:w{i}");
             threads.push(std::thread::Builder::new().name(format!("worker-{i}")).spawn(move || worker_loop(ctx, me))?);
         }
-        Ok(WorkerPool { threads, shutdown, wake })
+        Ok(WorkerPool { jobs_done, threads, shutdown, wake })
+    }
+
+    /// Whether every worker thread has exited (with `once`: the queue was found empty).
+    pub fn all_finished(&self) -> bool {
+        self.threads.iter().all(|t| t.is_finished())
+    }
+
+    /// Jobs this pool ran to an end (succeeded or failed) so far.
+    pub fn jobs_done(&self) -> u64 {
+        self.jobs_done.load(Ordering::Relaxed)
     }
 
     /// The wake-up handle (the API notifies it on submissions).
@@ -240,6 +267,7 @@ fn worker_loop(ctx: WorkerContext, me: String) {
     while !ctx.shutdown.load(Ordering::Relaxed) {
         match ctx.rt.block_on(ctx.store.claim(&me, lease_ms)) {
             Ok(Some(job)) => run_job(&ctx, &me, job),
+            Ok(None) if ctx.once => break,
             Ok(None) => ctx.wake.wait(Duration::from_millis(500)),
             Err(e) => {
                 tracing::error!(worker = %me, "claim failed: {e}");
@@ -259,7 +287,10 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 /// Records a success (fenced).
 fn finish(ctx: &WorkerContext, me: &str, id: &str, out: &Outcome) {
     match ctx.rt.block_on(ctx.store.finish_success(id, me, out)) {
-        Ok(true) => tracing::info!(steps = out.result.steps, seconds = out.result.wall_seconds, "succeeded"),
+        Ok(true) => {
+            ctx.jobs_done.fetch_add(1, Ordering::Relaxed);
+            tracing::info!(steps = out.result.steps, seconds = out.result.wall_seconds, "succeeded")
+        }
         Ok(false) => tracing::warn!("finish rejected: the job was cancelled or its lease lost"),
         Err(e) => tracing::error!("recording the result: {e}"),
     }
@@ -269,7 +300,10 @@ fn run_job(ctx: &WorkerContext, me: &str, job: Claimed) {
     let span = tracing::info_span!("job", id = %job.id, attempt = job.attempt);
     let _g = span.enter();
     let fail = |error: serde_json::Value| match ctx.rt.block_on(ctx.store.finish_failure(&job.id, me, &error)) {
-        Ok(true) => tracing::warn!("failed: {error}"),
+        Ok(true) => {
+            ctx.jobs_done.fetch_add(1, Ordering::Relaxed);
+            tracing::warn!("failed: {error}")
+        }
         Ok(false) => tracing::warn!("failure not recorded: the job is no longer ours"),
         Err(e) => tracing::error!("recording the failure: {e}"),
     };

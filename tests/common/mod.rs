@@ -1,12 +1,16 @@
-//! Test support: an in-process server on 127.0.0.1:0 with a fresh SQLite file, a blocking HTTP
+//! Test support: an in-process server on 127.0.0.1:0 with a fresh database, a blocking HTTP
 //! client, and the real binary as a child process for crash tests.
+//!
+//! The database is a fresh SQLite file, or, when `RHEOSWEEP_TEST_POSTGRES` holds the URL of a
+//! PostgreSQL server (`.ci/postgres` starts one), a fresh database created on it: the same tests
+//! then run against the PostgreSQL backend.
 #![allow(dead_code)]
 use rheosweep::config::Config;
 use rheosweep::server::App;
 use rheosweep::worker::{Runner, SimulationRunner};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -14,7 +18,7 @@ use std::time::{Duration, Instant};
 /// A server running in its own runtime thread.
 pub struct TestServer {
     pub url: String,
-    pub db: PathBuf,
+    pub database: String,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<()>>,
     _dir: Option<tempfile::TempDir>,
@@ -42,11 +46,34 @@ impl Drop for TestServer {
     }
 }
 
-/// A configuration for tests: short leases and checkpoints, a database under `dir`.
+/// The PostgreSQL server the tests run against, if any (`RHEOSWEEP_TEST_POSTGRES`).
+pub fn postgres_admin_url() -> Option<String> {
+    std::env::var("RHEOSWEEP_TEST_POSTGRES").ok().filter(|u| !u.is_empty())
+}
+
+/// A fresh, empty database: `dir/NAME.sqlite`, or a new database on the PostgreSQL server of
+/// `RHEOSWEEP_TEST_POSTGRES` (each test its own, so tests run in parallel).
+pub fn fresh_database(dir: &Path, name: &str) -> String {
+    let Some(admin) = postgres_admin_url() else {
+        return format!("sqlite://{}", dir.join(format!("{name}.sqlite")).display());
+    };
+    let db = format!("rs_{name}_{}", uuid::Uuid::new_v4().simple()).to_lowercase();
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+    rt.block_on(async {
+        use sqlx::Connection;
+        let mut c = sqlx::PgConnection::connect(&admin).await.expect("RHEOSWEEP_TEST_POSTGRES answers");
+        sqlx::query(sqlx::AssertSqlSafe(format!("CREATE DATABASE {db}"))).execute(&mut c).await.unwrap();
+    });
+    let (base, _) = admin.rsplit_once('/').expect("a database URL ends in /DBNAME");
+    format!("{base}/{db}")
+}
+
+/// A configuration for tests: short leases and checkpoints, a fresh database (under `dir` when
+/// SQLite).
 pub fn test_config(dir: &Path, workers: usize) -> Config {
     Config {
         bind: "127.0.0.1:0".into(),
-        database: format!("sqlite://{}", dir.join("test.sqlite").display()),
+        database: fresh_database(dir, "test"),
         workers: Some(workers),
         checkpoint_every_s: 0.5,
         lease_s: 5.0,
@@ -60,7 +87,7 @@ pub fn test_config(dir: &Path, workers: usize) -> Config {
 pub fn spawn_app_with(cfg: Config, runner: Arc<dyn Runner>, dir: Option<tempfile::TempDir>) -> TestServer {
     let (addr_tx, addr_rx) = std::sync::mpsc::channel();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let db = PathBuf::from(cfg.database.trim_start_matches("sqlite://"));
+    let database = cfg.database.clone();
     let thread = std::thread::spawn(move || {
         let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap();
         rt.block_on(async move {
@@ -75,7 +102,8 @@ pub fn spawn_app_with(cfg: Config, runner: Arc<dyn Runner>, dir: Option<tempfile
         });
     });
     let addr = addr_rx.recv_timeout(Duration::from_secs(10)).unwrap();
-    let s = TestServer { url: format!("http://{addr}"), db, stop: Some(stop_tx), thread: Some(thread), _dir: dir };
+    let s =
+        TestServer { url: format!("http://{addr}"), database, stop: Some(stop_tx), thread: Some(thread), _dir: dir };
     wait_until(Duration::from_secs(10), || get(&s.url, "/health").0 == 200);
     s
 }
@@ -141,11 +169,10 @@ pub fn tiny_base(strain_end: f64) -> Value {
     serde_json::json!({"r0": 6, "confinement": 0.25, "strain_skip": strain_end / 3.0, "strain_end": strain_end})
 }
 
-/// The real binary serving on a free port; returns the child and its URL.
-pub fn spawn_binary(db: &Path, envs: &[(&str, &str)]) -> (Child, String) {
+/// The real binary serving `database` on a free port; returns the child and its URL.
+pub fn spawn_binary(database: &str, envs: &[(&str, &str)]) -> (Child, String) {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_rheosweep"));
-    cmd.args(["serve", "--bind", "127.0.0.1:0", "--database"])
-        .arg(format!("sqlite://{}", db.display()))
+    cmd.args(["serve", "--bind", "127.0.0.1:0", "--database", database])
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit());
