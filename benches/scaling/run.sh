@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Throughput of 1, 2 and 3 `rheosweep worker` processes (one job thread each) against one
-# server with no job threads of its own, on PostgreSQL (or the URL in $DATABASE).
+# server with no job threads of its own, on a fresh PostgreSQL database (or on $DATABASE).
 #   usage: benches/scaling/run.sh [BINARY] [JOBS]
 # Each round submits a fresh sweep of JOBS small single-vesicle jobs (a `seed`-free Λ axis
 # shifted per round so nothing is cached), starts N workers with --once and times until the
@@ -9,10 +9,14 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 bin="${1:-target/release/rheosweep}"
 jobs="${2:-12}"
-admin="${DATABASE_ADMIN:-$(.ci/postgres)}"
 db="rs_scaling_$$"
-psql "$admin" -qc "CREATE DATABASE $db" >/dev/null
-url="${DATABASE:-${admin%/*}/$db}"
+if [ -n "${DATABASE:-}" ]; then
+  url="$DATABASE"   # e.g. sqlite:///tmp/scaling.sqlite, to compare the backends
+else
+  admin="${DATABASE_ADMIN:-$(.ci/postgres)}"
+  psql "$admin" -qc "CREATE DATABASE $db" >/dev/null
+  url="${admin%/*}/$db"
+fi
 export RUST_LOG=warn RHEOSWEEP_PROGRESS_EVERY_S=0.5 RHEOSWEEP_CHECKPOINT_EVERY_S=30
 out=$(mktemp -d)
 "$bin" serve --bind 127.0.0.1:0 --database "$url" --workers 0 >"$out/serve" 2>"$out/serve.err" &

@@ -35,6 +35,14 @@ fn label_value(v: &Value) -> String {
     }
 }
 
+/// A string that sorts like the number (IEEE total order: flip all bits of negatives, the sign
+/// bit of the rest), so that legends list 0.5 before 1 before 10.
+fn numeric_key(x: f64) -> String {
+    let b = x.to_bits();
+    let k = if b >> 63 == 1 { !b } else { b | (1 << 63) };
+    format!("{k:016x}")
+}
+
 /// A curve figure's series: one per (sweep, group value), points sorted by x, with the x of
 /// each minimum.
 pub fn curves(fig: &Figure, points: &[PointOut]) -> Vec<(Series, Option<f64>)> {
@@ -48,7 +56,7 @@ pub fn curves(fig: &Figure, points: &[PointOut]) -> Vec<(Series, Option<f64>)> {
         let g = match &fig.group {
             Some(k) => {
                 let v = p.coords.get(k).cloned().unwrap_or(Value::Null);
-                (format!("{:>12}", num(&v)), format!("{} = {}", symbol(k), label_value(&v)))
+                (numeric_key(num(&v)), format!("{} = {}", symbol(k), label_value(&v)))
             }
             None => (String::new(), p.sweep.clone()),
         };
@@ -258,7 +266,16 @@ fn snapshot_panels(title: &str, points: &[PointOut]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::field;
+    use super::{field, numeric_key};
+
+    #[test]
+    fn group_keys_sort_numerically() {
+        let xs = [-3.0, -0.5, 0.0, 0.5, 1.0, 5.0, 10.0, 100.0];
+        let keys: Vec<String> = xs.iter().map(|&x| numeric_key(x)).collect();
+        let mut sorted = keys.clone();
+        sorted.sort();
+        assert_eq!(keys, sorted);
+    }
 
     #[test]
     fn csv_fields_with_commas_or_quotes_are_quoted() {
