@@ -2,3 +2,4 @@
 pub mod accuracy;
 pub mod kernel;
 pub mod stability;
+pub mod stability_report;

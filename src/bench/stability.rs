@@ -6,7 +6,7 @@
 //! (the run's guards held to the end: finite populations, Mach, area and perimeter drift,
 //! membranes neither crossed nor through a wall) or `unstable` (a guard fired, with its code).
 //! The cap bounds every case, so none can hang.
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use vesicle_lbm::simulation::CoreError;
 use vesicle_lbm::{DeltaKernel, Params, Simulation};
 
@@ -16,7 +16,7 @@ pub const STRAIN_CAP: f64 = 30.0;
 pub const STEP_CAP: u64 = 200_000;
 
 /// One point of the grid.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StabilityCase {
     /// Viscosity contrast.
     pub lambda: f64,
@@ -33,7 +33,7 @@ pub struct StabilityCase {
 }
 
 /// How a case ended.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "outcome", rename_all = "snake_case")]
 pub enum Verdict {
     /// Refused by the parameter checks.
@@ -173,4 +173,64 @@ pub fn quick_grid() -> Vec<StabilityCase> {
         c(1.0, 10.0, 0.5, 2.0, 0.30, L2),
         c(1.0, 10.0, 5.0, 1.0, 0.025, P4),
     ]
+}
+
+/// Estimated work of a case in lattice-node updates, weighted for the membranes (0 when it is
+/// rejected), to run the cheap cases first: a long map fills in quickly and its expensive tail
+/// can be finished over several sittings.
+pub fn estimated_cost(c: &StabilityCase) -> f64 {
+    let Ok(p) = params(c) else { return 0.0 };
+    let Ok(d) = p.derive() else { return 0.0 };
+    // One membrane costs about 5 % of a 100 × 200 fluid step (docs/performance.md profile).
+    d.steps_total as f64 * (d.lx * d.ly) as f64 * (1.0 + 0.05 * d.n_vesicles as f64)
+}
+
+/// One finished case as kept in the state file (one JSON object per line).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    /// The case.
+    pub case: StabilityCase,
+    /// How it ended.
+    pub verdict: Verdict,
+    /// Wall seconds.
+    pub seconds: f64,
+}
+
+/// The records of a state file; lines that do not parse (a write cut short by a crash) are
+/// skipped, so that case simply runs again.
+pub fn load_state(path: &std::path::Path) -> std::io::Result<Vec<Record>> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
+        Err(e) => Err(e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn records_round_trip_and_a_torn_last_line_is_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state.jsonl");
+        let c = quick_grid()[0];
+        let r = Record { case: c, verdict: Verdict::Unstable { reason: "mach".into(), step: 7 }, seconds: 1.5 };
+        let line = serde_json::to_string(&r).unwrap();
+        std::fs::write(&path, format!("{line}\n{}", &line[..line.len() / 2])).unwrap();
+        assert_eq!(load_state(&path).unwrap(), vec![r]);
+    }
+
+    #[test]
+    fn rejected_cases_cost_nothing_and_longer_runs_cost_more() {
+        let grid = full_grid();
+        assert_eq!(grid.len(), 1800);
+        let base =
+            StabilityCase { lambda: 1.0, ca: 10.0, re: 0.5, tau_out: 1.0, phi: 0.025, kernel: DeltaKernel::Peskin4 };
+        // Lower Re at fixed τ: a smaller shear rate, more steps to the same strain.
+        assert!(estimated_cost(&StabilityCase { re: 0.05, ..base }) > estimated_cost(&base));
+        assert!(estimated_cost(&StabilityCase { phi: 0.30, ..base }) > estimated_cost(&base));
+        // Re = 5 at τ = 1 is above the Mach limit: rejected, so free.
+        assert_eq!(estimated_cost(&StabilityCase { re: 5.0, ..base }), 0.0);
+    }
 }

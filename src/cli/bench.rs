@@ -34,55 +34,121 @@ pub struct StabilityArgs {
     /// Print JSON lines (one per case) instead of the table.
     #[arg(long)]
     json: bool,
+    /// State file (JSON lines): finished cases are appended as they end and skipped on a rerun,
+    /// so the full grid can be finished over several sittings.
+    #[arg(long)]
+    state: Option<std::path::PathBuf>,
+    /// Write the map from the state file: STEM.md (tables), STEM.svg and STEM.png (picture).
+    #[arg(long)]
+    report: Option<std::path::PathBuf>,
+    /// Only write the report; run nothing.
+    #[arg(long, requires = "report")]
+    report_only: bool,
 }
 
 fn stability(a: &StabilityArgs) -> anyhow::Result<()> {
-    use crate::bench::stability::{full_grid, quick_grid, run};
-    let cases = if a.quick { quick_grid() } else { full_grid() };
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let out = std::sync::Mutex::new(());
-    let counts = std::sync::Mutex::new(std::collections::BTreeMap::<&'static str, usize>::new());
-    if !a.json {
-        println!(
-            "{:>6} {:>7} {:>5} {:>5} {:>5} {:>8} {:>10}  detail",
-            "lambda", "ca", "re", "tau", "phi", "kernel", "outcome"
+    use crate::bench::stability::{estimated_cost, full_grid, load_state, quick_grid, run, Record, Verdict};
+    use std::io::Write;
+    let done = match &a.state {
+        Some(p) => load_state(p).map_err(|e| anyhow::anyhow!("--state {}: {e}", p.display()))?,
+        None => Vec::new(),
+    };
+    if !a.report_only {
+        let mut cases = if a.quick { quick_grid() } else { full_grid() };
+        cases.retain(|c| !done.iter().any(|r| r.case == *c));
+        // Cheap cases first (rejections cost nothing), so a long map fills in quickly.
+        cases.sort_by(|x, y| estimated_cost(x).total_cmp(&estimated_cost(y)));
+        let work: f64 = cases.iter().map(estimated_cost).sum();
+        // 100 MLUPS: the coupled step at R0 = 10 on one core of the reference machine.
+        eprintln!(
+            "{} cases already in the state file, {} to run: about {:.1} CPU h at 100 MLUPS",
+            done.len(),
+            cases.len(),
+            work / 1e8 / 3600.0
         );
-    }
-    std::thread::scope(|s| {
-        for _ in 0..a.jobs.max(1) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                let Some(c) = cases.get(i) else { break };
-                let v = run(c);
-                *counts.lock().expect("counts").entry(v.name()).or_default() += 1;
-                let _g = out.lock();
-                if a.json {
-                    println!("{}", serde_json::json!({ "case": c, "verdict": v }));
-                } else {
-                    let detail = match &v {
-                        crate::bench::stability::Verdict::Rejected { reason } => reason.clone(),
-                        crate::bench::stability::Verdict::Completed { steps, eta_star, area_drift, max_mach } => {
-                            format!("{steps} steps, η* = {eta_star:.4}, area drift {area_drift:.1e}, Ma {max_mach:.3}")
-                        }
-                        crate::bench::stability::Verdict::Unstable { reason, step } => {
-                            format!("{reason} at step {step}")
-                        }
-                    };
-                    println!(
-                        "{:>6} {:>7} {:>5} {:>5} {:>5} {:>8} {:>10}  {detail}",
-                        c.lambda,
-                        c.ca,
-                        c.re,
-                        c.tau_out,
-                        c.phi,
-                        c.kernel.name(),
-                        v.name()
-                    );
-                }
-            });
+        let mut state = match &a.state {
+            Some(p) => Some(
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(p)
+                    .map_err(|e| anyhow::anyhow!("--state {}: {e}", p.display()))?,
+            ),
+            None => None,
+        };
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let out = std::sync::Mutex::new(&mut state);
+        let counts = std::sync::Mutex::new(std::collections::BTreeMap::<&'static str, usize>::new());
+        if !a.json {
+            println!(
+                "{:>6} {:>7} {:>5} {:>5} {:>5} {:>8} {:>10}  detail",
+                "lambda", "ca", "re", "tau", "phi", "kernel", "outcome"
+            );
         }
-    });
-    eprintln!("{:?}", counts.into_inner().expect("counts"));
+        std::thread::scope(|s| {
+            for _ in 0..a.jobs.max(1) {
+                s.spawn(|| loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some(c) = cases.get(i) else { break };
+                    let t = std::time::Instant::now();
+                    let v = run(c);
+                    let record = Record { case: *c, verdict: v, seconds: t.elapsed().as_secs_f64() };
+                    let v = &record.verdict;
+                    *counts.lock().expect("counts").entry(v.name()).or_default() += 1;
+                    let mut state = out.lock().expect("output lock");
+                    if let Some(f) = state.as_mut() {
+                        // One line per case, flushed at once: a crash loses at most the case running.
+                        let line = serde_json::to_string(&record).expect("a record serialises");
+                        if let Err(e) = writeln!(f, "{line}").and_then(|_| f.flush()) {
+                            eprintln!("warning: state file: {e}");
+                        }
+                    }
+                    if a.json {
+                        println!("{}", serde_json::json!({ "case": c, "verdict": v }));
+                    } else {
+                        let detail = match v {
+                            Verdict::Rejected { reason } => reason.clone(),
+                            Verdict::Completed { steps, eta_star, area_drift, max_mach } => {
+                                format!(
+                                    "{steps} steps, η* = {eta_star:.4}, area drift {area_drift:.1e}, Ma {max_mach:.3}"
+                                )
+                            }
+                            Verdict::Unstable { reason, step } => format!("{reason} at step {step}"),
+                        };
+                        println!(
+                            "{:>6} {:>7} {:>5} {:>5} {:>5} {:>8} {:>10}  {detail}  ({:.1} s)",
+                            c.lambda,
+                            c.ca,
+                            c.re,
+                            c.tau_out,
+                            c.phi,
+                            c.kernel.name(),
+                            v.name(),
+                            record.seconds
+                        );
+                    }
+                });
+            }
+        });
+        eprintln!("{:?}", counts.into_inner().expect("counts"));
+    }
+    if let Some(stem) = &a.report {
+        let records = match &a.state {
+            Some(p) => load_state(p)?,
+            None => anyhow::bail!("--report needs --state (the finished cases)"),
+        };
+        if let Some(dir) = stem.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)?;
+        }
+        let svg = crate::bench::stability_report::map_svg(&records);
+        crate::output::write_atomic(
+            &stem.with_extension("md"),
+            crate::bench::stability_report::table(&records).as_bytes(),
+        )?;
+        crate::output::write_atomic(&stem.with_extension("svg"), svg.as_bytes())?;
+        crate::output::write_atomic(&stem.with_extension("png"), &crate::output::plot::svg_to_png(&svg)?)?;
+        eprintln!("wrote {0}.md, {0}.svg, {0}.png", stem.display());
+    }
     Ok(())
 }
 
