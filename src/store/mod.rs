@@ -178,6 +178,9 @@ trait Dialect {
     const MEASURED_MLUPS: &'static str;
     /// Sum of `cost` and of the results' `wall_seconds` over succeeded jobs.
     const DONE_WORK: &'static str;
+    /// Whether $1 is running under owner $2, locking the row until the transaction ends (so no
+    /// reaper or claim can slip between the check and the write that depends on it).
+    const OWNED: &'static str;
 }
 
 impl Dialect for SqlitePool {
@@ -202,6 +205,8 @@ impl Dialect for SqlitePool {
     const DONE_WORK: &'static str =
         "SELECT COALESCE(SUM(j.cost), 0), COALESCE(SUM(json_extract(r.result, '$.wall_seconds')), 0) \
          FROM jobs j JOIN results r ON r.job_id = j.id";
+    // BEGIN IMMEDIATE already holds the database's write lock.
+    const OWNED: &'static str = "SELECT id FROM jobs WHERE id = $1 AND owner = $2 AND state = 'running'";
 }
 
 impl Dialect for PgPool {
@@ -227,6 +232,7 @@ impl Dialect for PgPool {
     const DONE_WORK: &'static str = "SELECT COALESCE(SUM(j.cost), 0), \
          COALESCE(SUM((r.result::jsonb ->> 'wall_seconds')::double precision), 0) \
          FROM jobs j JOIN results r ON r.job_id = j.id";
+    const OWNED: &'static str = "SELECT id FROM jobs WHERE id = $1 AND owner = $2 AND state = 'running' FOR UPDATE";
 }
 
 /// Statement text of the backend of `_p` (lets a body compiled for both pick its dialect).
@@ -238,6 +244,7 @@ fn dialect<P: Dialect>(_p: &P) -> DialectSql {
         requeue: P::REQUEUE,
         measured_mlups: P::MEASURED_MLUPS,
         done_work: P::DONE_WORK,
+        owned: P::OWNED,
     }
 }
 
@@ -248,6 +255,7 @@ struct DialectSql {
     requeue: &'static str,
     measured_mlups: &'static str,
     done_work: &'static str,
+    owned: &'static str,
 }
 
 fn sqlite_path(url: &str) -> Result<&str, StoreError> {
@@ -435,7 +443,7 @@ impl Store {
         let now = now_rfc3339();
         let stored = on_backend!(self, p => {
             let mut tx = p.begin_write().await?;
-            let owned = sqlx::query("SELECT id FROM jobs WHERE id = $1 AND owner = $2 AND state = 'running'")
+            let owned = sqlx::query(dialect(p).owned)
                 .bind(id)
                 .bind(owner)
                 .fetch_optional(&mut *tx)
