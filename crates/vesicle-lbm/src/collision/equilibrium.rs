@@ -15,6 +15,38 @@ pub fn moments<T: Real>(h: &[T; Q]) -> (T, T, T) {
     (drho, jx, jy)
 }
 
+/// Pair sums s = h_i + h_ī and differences d = h_i − h_ī over `d2q9::PAIRS` ((1,3), (2,4),
+/// (5,7), (6,8)), with the moments formed from them: δρ = h_0 + Σ s, j_x = d₁ + d₅ − d₆,
+/// j_y = d₂ + d₅ + d₆ (c₅ = (1, 1), c₆ = (−1, 1)). The collisions relax h^± = s/2, d/2, so the
+/// moments cost three additions fewer than from the populations.
+#[derive(Debug, Clone, Copy)]
+pub struct PairMoments<T> {
+    /// Sums per pair.
+    pub s: [T; 4],
+    /// Differences per pair.
+    pub d: [T; 4],
+    /// δρ = ρ − 1.
+    pub drho: T,
+    /// Σ h c_x.
+    pub jx: T,
+    /// Σ h c_y.
+    pub jy: T,
+}
+
+/// The pair sums, differences and moments of `h`.
+#[inline(always)]
+pub fn pair_moments<T: Real>(h: &[T; Q]) -> PairMoments<T> {
+    let s = [h[1] + h[3], h[2] + h[4], h[5] + h[7], h[6] + h[8]];
+    let d = [h[1] - h[3], h[2] - h[4], h[5] - h[7], h[6] - h[8]];
+    PairMoments {
+        s,
+        d,
+        drho: h[0] + ((s[0] + s[1]) + (s[2] + s[3])),
+        jx: d[0] + (d[2] - d[3]),
+        jy: d[1] + (d[2] + d[3]),
+    }
+}
+
 /// Shifted equilibrium of direction `q` for (δρ, u) — f64 reference used by initialisation and
 /// diagnostics; the kernels inline the same formula.
 pub fn equilibrium_shifted(q: usize, drho: f64, ux: f64, uy: f64) -> f64 {
@@ -44,6 +76,19 @@ pub fn c_dot<T: Real>(q: usize, ax: T, ay: T) -> T {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lattice::d2q9::PAIRS;
+
+    #[test]
+    fn pair_moments_are_the_moments() {
+        let h: [f64; Q] = std::array::from_fn(|q| 0.01 * (q as f64 * 1.3).sin());
+        let pm = pair_moments(&h);
+        let (drho, jx, jy) = moments(&h);
+        assert!((pm.drho - drho).abs() < 1e-17 && (pm.jx - jx).abs() < 1e-17 && (pm.jy - jy).abs() < 1e-17);
+        for (k, (i, j)) in PAIRS.iter().enumerate() {
+            assert_eq!(pm.s[k], h[*i] + h[*j]);
+            assert_eq!(pm.d[k], h[*i] - h[*j]);
+        }
+    }
 
     #[test]
     fn c_dot_is_the_dot_product_with_the_lattice_velocity() {

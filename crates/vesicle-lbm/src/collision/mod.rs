@@ -131,6 +131,65 @@ mod tests {
         }
     }
 
+    /// The textbook collision, direction by direction (numerics.md §2.3): h_eq from
+    /// `equilibrium_shifted`, Guo's source S_i = w_i [3 (c_i − u)·F + 9 (c_i·u)(c_i·F)], and
+    /// for TRT the split of h, h_eq and S into pair halves.
+    fn textbook(kind: CollisionKind, tau: f64, h: &[f64; 9], fx: f64, fy: f64) -> [f64; 9] {
+        use super::equilibrium::equilibrium_shifted;
+        use crate::lattice::d2q9::PAIRS;
+        let drho: f64 = h.iter().sum();
+        let jx: f64 = (0..Q).map(|q| h[q] * CX[q] as f64).sum();
+        let jy: f64 = (0..Q).map(|q| h[q] * CY[q] as f64).sum();
+        let rho = 1.0 + drho;
+        let (ux, uy) = ((jx + 0.5 * fx) / rho, (jy + 0.5 * fy) / rho);
+        let eq: [f64; 9] = std::array::from_fn(|q| equilibrium_shifted(q, drho, ux, uy));
+        let src: [f64; 9] = std::array::from_fn(|q| {
+            let (cx, cy) = (CX[q] as f64, CY[q] as f64);
+            W[q] * (3.0 * ((cx - ux) * fx + (cy - uy) * fy) + 9.0 * (cx * ux + cy * uy) * (cx * fx + cy * fy))
+        });
+        let r = Rates::<f64>::new(kind, tau);
+        let mut out = *h;
+        out[0] = h[0] - r.plus * (h[0] - eq[0]) + r.force_plus * src[0];
+        for (i, j) in PAIRS {
+            let (hp, hm) = (0.5 * (h[i] + h[j]), 0.5 * (h[i] - h[j]));
+            let (ep, em) = (0.5 * (eq[i] + eq[j]), 0.5 * (eq[i] - eq[j]));
+            let (sp, sm) = (0.5 * (src[i] + src[j]), 0.5 * (src[i] - src[j]));
+            let even = -r.plus * (hp - ep) + r.force_plus * sp;
+            let odd = -r.minus * (hm - em) + r.force_minus * sm;
+            out[i] = h[i] + even + odd;
+            out[j] = h[j] + even - odd;
+        }
+        out
+    }
+
+    #[test]
+    fn collisions_equal_the_textbook_formula_to_round_off() {
+        // The kernels use the pair form with factored weights; it must be the same formula.
+        // Tolerance: a few ulps of the O(0.1) populations over ~20 operations (1e-15).
+        for (fx, fy) in [(0.0, 0.0), (2e-5, -3e-5)] {
+            for tau in [0.51, 0.6, 1.0, 10.5] {
+                for kind in [CollisionKind::Bgk, CollisionKind::Trt { magic: 3.0 / 16.0 }] {
+                    let h0 = sample_state();
+                    let expected = textbook(kind, tau, &h0, fx, fy);
+                    let r = Rates::<f64>::new(kind, tau);
+                    let mut h = h0;
+                    match kind {
+                        CollisionKind::Bgk => Bgk::collide::<f64, true>(&mut h, fx, fy, &r),
+                        _ => Trt::collide::<f64, true>(&mut h, fx, fy, &r),
+                    };
+                    for q in 0..Q {
+                        assert!(
+                            (h[q] - expected[q]).abs() < 1e-15,
+                            "{kind:?} τ = {tau} F = ({fx}, {fy}) q = {q}: {} vs {}",
+                            h[q],
+                            expected[q]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn trt_with_equal_rates_is_bgk() {
         // TRT with magic = (τ − ½)² has τ⁻ = τ⁺, i.e. it is BGK; agreement to round-off.
