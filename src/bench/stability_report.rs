@@ -15,12 +15,15 @@ fn find<'a>(records: &'a [Record], c: &StabilityCase) -> Option<&'a Record> {
     records.iter().rev().find(|r| r.case == *c)
 }
 
-/// A rejection or instability reason with its numbers replaced by `#`, to group alike reasons.
+/// A rejection or instability reason with its numbers replaced by `#` (not the digits of
+/// names such as R0 or peskin4), to group alike reasons.
 fn reason_class(reason: &str) -> String {
     let mut out = String::new();
     let mut in_num = false;
+    let mut prev = ' ';
     for ch in reason.chars() {
-        if ch.is_ascii_digit() || (in_num && (ch == '.' || ch == 'e' || ch == '-')) {
+        let starts = ch.is_ascii_digit() && !(prev.is_alphanumeric() || prev == '_');
+        if starts || (in_num && (ch.is_ascii_digit() || ch == '.' || ch == 'e' || ch == '-')) {
             if !in_num {
                 out.push('#');
             }
@@ -29,8 +32,28 @@ fn reason_class(reason: &str) -> String {
             in_num = false;
             out.push(ch);
         }
+        prev = ch;
     }
-    out.chars().take(110).collect()
+    out
+}
+
+/// The separate checks of a rejection: the joined messages are `field: message` parts separated
+/// by "; ", and a message may itself hold "; " (its advice), which stays with its part.
+fn rejection_parts(reason: &str) -> Vec<String> {
+    let mut parts: Vec<String> = Vec::new();
+    for frag in reason.split("; ") {
+        let is_field = frag
+            .split_once(": ")
+            .is_some_and(|(f, _)| !f.is_empty() && f.chars().all(|c| c.is_ascii_alphanumeric() || "_.[]".contains(c)));
+        match parts.last_mut() {
+            Some(last) if !is_field => {
+                last.push_str("; ");
+                last.push_str(frag);
+            }
+            _ => parts.push(frag.to_string()),
+        }
+    }
+    parts
 }
 
 /// Markdown: totals, outcomes per (kernel, φ) × τ_out, every unstable case, rejection reasons.
@@ -94,8 +117,8 @@ pub fn table(records: &[Record]) -> String {
     let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
     for r in &done {
         if let Verdict::Rejected { reason } = &r.verdict {
-            for part in reason.split("; ") {
-                *reasons.entry(reason_class(part)).or_default() += 1;
+            for part in rejection_parts(reason) {
+                *reasons.entry(reason_class(&part)).or_default() += 1;
             }
         }
     }
@@ -114,7 +137,7 @@ pub fn table(records: &[Record]) -> String {
 /// run yet.
 pub fn map_svg(records: &[Record]) -> String {
     const CELL: f64 = 11.0;
-    const LEFT: f64 = 150.0;
+    const LEFT: f64 = 190.0;
     const TOP: f64 = 70.0;
     const GAP_X: f64 = 22.0;
     const GAP_Y: f64 = 26.0;
@@ -249,9 +272,19 @@ mod tests {
     use super::*;
 
     #[test]
-    fn numbers_in_reasons_are_grouped() {
+    fn numbers_in_reasons_are_grouped_and_names_kept() {
         assert_eq!(reason_class("Mach 0.35 > 0.3 at Re 5"), reason_class("Mach 0.52 > 0.3 at Re 50"));
         assert_ne!(reason_class("Mach 0.35 > 0.3"), reason_class("kappa 4 > 3"));
+        assert_eq!(reason_class("raise r0 (peskin4): 1.5e-3"), "raise r0 (peskin4): #");
+    }
+
+    #[test]
+    fn rejections_split_into_their_checks_with_their_advice() {
+        let r = "re: Mach 1.4 exceeds 0.3; lower re or tau_out, or raise r0; ca: gives κ = 27, above 3; raise ca";
+        assert_eq!(
+            rejection_parts(r),
+            vec!["re: Mach 1.4 exceeds 0.3; lower re or tau_out, or raise r0", "ca: gives κ = 27, above 3; raise ca"]
+        );
     }
 
     #[test]
