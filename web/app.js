@@ -396,6 +396,7 @@ function jobView(id) {
       const r = j.result;
       document.getElementById("jobhead").replaceChildren(
         el("p", {}, el("span", { class: "chip " + j.state }, j.state), " ", bar(j.progress), " ", j.sweeps.map(s => el("a", { href: `#/sweep/${s}`, style: "margin-right:.5rem" }, "sweep " + s.slice(0, 8)))),
+        j.state === "running" ? el("p", { class: "note" }, `on ${j.owner || "?"}, claim ${j.attempt}; step ${j.step}` + (j.checkpoint_step != null ? `, checkpoint at step ${j.checkpoint_step}` : "")) : "",
         j.error ? el("div", { class: "errorbox" }, el("strong", {}, j.error.error), j.error.reason ? ` (${j.error.reason} at step ${j.error.step})` : "", ": ", j.error.message) : "",
         r ? el("dl", { class: "kv" }, [["η", `${fmt(r.eta)} ± ${fmt(r.eta_stderr, 2)}`], ["η*/η0", `${fmt(r.eta_star, 6)} ± ${fmt(r.eta_star_stderr, 2)}`], ["regime", r.regime], ["θ", r.theta_mean == null ? "—" : fmt(r.theta_mean) + "°"], ["δ/R0", fmt(r.free_layer)], ["wall time", fmt(r.wall_seconds) + " s"], ["MLUPS", fmt(r.mlups)]].flatMap(([k, val]) => [el("dt", {}, k), el("dd", {}, val)])) : "",
         el("h2", { style: "margin-top:.8rem" }, "Lattice parameters"),
