@@ -194,7 +194,11 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
             if x0 == last {
                 break;
             }
-            start += LANES;
+            // After the first pack (columns 1 … LANES), continue at column LANES so that the
+            // stores, and the loads of the directions with c_x = 0, start on a multiple of the
+            // pack width: with rows a multiple of 8 nodes long in a 64-byte aligned buffer they
+            // then do not straddle cache lines. Column LANES is computed twice (same bits).
+            start = if start == 1 { LANES } else { start + LANES };
         }
         for x in [0, nx - 1] {
             update_column::<T, C, FORCED, CONTRAST>(inp, &runs, &add, x, out);
