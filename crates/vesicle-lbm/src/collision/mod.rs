@@ -73,6 +73,65 @@ impl<T: Real> Rates<T> {
     }
 }
 
+/// Equilibrium factors of one weight class (axis w = 1/9, diagonal w = 1/36) in the pair form:
+/// h^{eq+} = w·b + w·4.5ρ (c·u)², h^{eq−} = w·3ρ c·u.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct WeightClass<T> {
+    pub w: T,
+    pub base: T,
+    pub r45: T,
+    pub r3: T,
+}
+
+/// What BGK and TRT share per node in the pair form: the pair sums and differences, the
+/// velocity, u·F, and the equilibrium factors per weight class (b = δρ − 1.5ρu² formed once).
+pub(crate) struct PairNode<T> {
+    pub pm: equilibrium::PairMoments<T>,
+    pub ux: T,
+    pub uy: T,
+    pub uf: T,
+    pub axis: WeightClass<T>,
+    pub diag: WeightClass<T>,
+}
+
+/// Forms the `PairNode` of `h` and relaxes the rest population, which is purely even and so
+/// the same for BGK and TRT: h_0 += ω⁺(w_0 b − h_0) + (1 − ω⁺/2) S_0.
+#[inline(always)]
+pub(crate) fn pair_node<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: T, r: &Rates<T>) -> PairNode<T> {
+    use crate::forcing::guo;
+    use crate::lattice::d2q9::W;
+    let pm = equilibrium::pair_moments(h);
+    let (rho, ux, uy) = guo::velocity::<T, FORCED>(pm.drho, pm.jx, pm.jy, fx, fy);
+    let usq = ux * ux + uy * uy;
+    let uf = if FORCED { ux * fx + uy * fy } else { T::ZERO };
+    let base = pm.drho - T::from_f64(1.5) * rho * usq;
+    let r45 = T::from_f64(4.5) * rho;
+    let r3 = T::from_f64(3.0) * rho;
+    let w0 = T::from_f64(W[0]);
+    let mut d0 = r.plus * (w0 * base - h[0]);
+    if FORCED {
+        d0 += r.force_plus * guo::source_rest(w0, uf);
+    }
+    h[0] += d0;
+    PairNode {
+        pm,
+        ux,
+        uy,
+        uf,
+        axis: WeightClass::new(T::from_f64(W[1]), base, r45, r3),
+        diag: WeightClass::new(T::from_f64(W[5]), base, r45, r3),
+    }
+}
+
+impl<T: Real> WeightClass<T> {
+    // A function, not a closure: closures in the hot loop were not inlined and lost the
+    // caller's target features (kernel.rs).
+    #[inline(always)]
+    fn new(w: T, base: T, r45: T, r3: T) -> Self {
+        WeightClass { w, base: w * base, r45: w * r45, r3: w * r3 }
+    }
+}
+
 /// A collision operator acting on one node.
 pub trait Collide: Send + Sync + 'static {
     /// Relaxes the pre-collision shifted populations `h` in place and returns the velocity
