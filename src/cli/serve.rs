@@ -61,24 +61,35 @@ async fn serve(cfg: Config) -> anyhow::Result<()> {
     app.serve(listener, shutdown_signal()).await
 }
 
+/// The effective configuration from `file`, the environment and `flags`; on error it prints
+/// the message and gives the exit code 2 (bad usage).
+pub fn load_config(file: Option<&std::path::Path>, flags: &Overrides) -> Result<Config, ExitCode> {
+    Config::load(file, |k| std::env::var(k).ok(), flags).map_err(|e| {
+        eprintln!("error: {e:#}");
+        ExitCode::from(2)
+    })
+}
+
+/// The runtime of `serve` and `worker`: two async threads (the jobs run on their own threads).
+pub fn runtime() -> Result<tokio::runtime::Runtime, ExitCode> {
+    tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().map_err(|e| {
+        eprintln!("error: runtime: {e}");
+        ExitCode::from(1)
+    })
+}
+
 /// Runs the command.
 pub fn run(a: &ServeArgs) -> ExitCode {
     init_tracing();
     let flags = Overrides { bind: a.bind.clone(), database: a.database.clone(), workers: a.workers };
-    let cfg = match Config::load(a.config.as_deref(), |k| std::env::var(k).ok(), &flags) {
+    let cfg = match super::serve::load_config(a.config.as_deref(), &flags) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     tracing::info!(config = ?cfg.redacted(), "effective configuration");
-    let rt = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
+    let rt = match super::serve::runtime() {
         Ok(rt) => rt,
-        Err(e) => {
-            eprintln!("error: runtime: {e}");
-            return ExitCode::from(1);
-        }
+        Err(code) => return code,
     };
     match rt.block_on(serve(cfg)) {
         Ok(()) => ExitCode::SUCCESS,

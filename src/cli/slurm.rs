@@ -2,7 +2,7 @@
 //! on each of `--nodes` array tasks against the configured database. Slurm sends SIGTERM
 //! `--grace` seconds before the time limit (`#SBATCH --signal=B:TERM@…`); the script `exec`s the
 //! worker so the signal reaches it, and the worker checkpoints, releases its jobs and exits.
-use crate::config::{redact_url, Config, Overrides};
+use crate::config::{redact_url, Overrides};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -147,12 +147,9 @@ pub fn script(a: &SlurmArgs, database: &str, binary: &str) -> Result<String, Slu
 /// Runs the command.
 pub fn run(a: &SlurmArgs) -> ExitCode {
     let flags = Overrides { bind: None, database: a.database.clone(), workers: None };
-    let cfg = match Config::load(a.config.as_deref(), |k| std::env::var(k).ok(), &flags) {
+    let cfg = match super::serve::load_config(a.config.as_deref(), &flags) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     let binary = match &a.binary {
         Some(b) => b.clone(),

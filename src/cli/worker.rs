@@ -72,20 +72,14 @@ async fn work(cfg: Config, once: bool) -> anyhow::Result<u64> {
 pub fn run(a: &WorkerArgs) -> ExitCode {
     super::serve::init_tracing();
     let flags = Overrides { bind: None, database: a.database.clone(), workers: a.workers };
-    let cfg = match Config::load(a.config.as_deref(), |k| std::env::var(k).ok(), &flags) {
+    let cfg = match super::serve::load_config(a.config.as_deref(), &flags) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
     tracing::info!(config = ?cfg.redacted(), "effective configuration");
-    let rt = match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
+    let rt = match super::serve::runtime() {
         Ok(rt) => rt,
-        Err(e) => {
-            eprintln!("error: runtime: {e}");
-            return ExitCode::from(1);
-        }
+        Err(code) => return code,
     };
     match rt.block_on(work(cfg, a.once)) {
         Ok(done) => {
