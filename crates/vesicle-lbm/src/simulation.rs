@@ -12,7 +12,9 @@ use crate::membrane::repulsion::{min_gap, Repulsion};
 use crate::membrane::{Mechanics, Membrane};
 use crate::observables::inclination::inclination_deg;
 use crate::observables::regime::{classify, combine, Regime};
-use crate::observables::statistics::{block_average, dominant_period, mean, mser_truncation, slope};
+use crate::observables::statistics::{
+    block_average, dominant_period, mean, mser_truncation, period_average, slope, whole_periods_start, MIN_PERIODS,
+};
 use crate::params::{Derived, ParamError, Params, Precision, StopMode};
 use crate::precision::Real;
 use crate::suspension::{Suspension, SuspensionConfig};
@@ -711,28 +713,33 @@ impl<T: Real> Sim<T> {
 
     /// Mean and error of η* over samples [start..], trimmed to a whole number of periods.
     ///
-    /// The error is the block-averaging standard error combined in quadrature with the spread
-    /// of the least-squares linear trend over the window, |b|·W/√12: a slow drift (e.g. a
-    /// vesicle creeping off the centreline) is invisible to blocking but is not noise, and a
-    /// mean over a drifting window is only known that well.
+    /// A periodic η(t) (a tumbling vesicle, or a clear periodogram peak) is averaged over its
+    /// last whole periods, and its error comes from the scatter of the per-period means
+    /// ([`period_average`]); with fewer than [`MIN_PERIODS`] periods there is no error
+    /// estimate. Block averaging with blocks shorter than a period, as this once fell back
+    /// to, mistakes the oscillation for noise: it gave 3 % where two blocks of two periods
+    /// gave 0.1 % a sample later, and `stop = converged` stopped on the lucky one.
+    ///
+    /// Otherwise the error is the block-averaging standard error. Either way it is combined in
+    /// quadrature with the drift over the window, |b|·W/√12 (b the least-squares slope): a
+    /// slow drift (e.g. a vesicle creeping off the centreline) is invisible to blocking but is
+    /// not noise, and a mean over a drifting window is only known that well.
     fn estimate(&self, start: usize) -> (usize, Option<f64>, f64, Option<f64>) {
         let st = &self.state;
-        let n = st.strain.len();
         let dt = self.derived.sample_every_steps as f64 * self.gamma();
         let period = self.period(start);
-        let mut start = start;
         if let Some(p) = period {
-            let w = st.strain[n - 1] - st.strain[start];
-            if w >= p {
-                let keep = (w / p).floor() * p;
-                let from = st.strain[n - 1] - keep;
-                start = st.strain.iter().position(|&t| t >= from - 0.5 * dt).unwrap_or(start).max(start);
-            }
+            let x = &st.eta_star[start..];
+            let spp = p / dt;
+            let from = start + whole_periods_start(x.len(), spp);
+            return match period_average(x, spp) {
+                Some((e, drift)) => (from, period, e.mean, Some(e.stderr.hypot(drift))),
+                None => (from, period, mean(&st.eta_star[from..]), None),
+            };
         }
         let x = &st.eta_star[start..];
         let t = &st.strain[start..];
-        let min_block = period.map_or(1, |p| (2.0 * p / dt).ceil() as usize);
-        let est = block_average(x, min_block).or_else(|| block_average(x, 1));
+        let est = block_average(x, 1);
         let w = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
         let trend = slope(t, x).abs() * w / 12f64.sqrt();
         (start, period, est.map_or(mean(x), |e| e.mean), est.map(|e| e.stderr.hypot(trend)))
@@ -753,17 +760,28 @@ impl<T: Real> Sim<T> {
         if start >= st.strain.len() || now - st.strain[start] < self.params.min_window {
             return false;
         }
-        let (start, _, m, se) = self.estimate(start);
+        let detected = start;
+        let (start, period, m, se) = self.estimate(detected);
         let Some(se) = se else { return false };
         let phi = self.derived.phi;
         // On η when there are vesicles (its error is that of η* over φ), else on η*.
         let (value, err) = if phi > 0.0 { ((m - 1.0) / phi, se / phi) } else { (m, se) };
         let x = &self.state.eta_star[start..];
-        let half = x.len() / 2;
+        // Halves of whole periods when η(t) is periodic, so that neither half is lopsided.
+        let half = match period {
+            Some(p) => {
+                let spp = p / (self.derived.sample_every_steps as f64 * self.gamma());
+                (((x.len() as f64 / spp).floor() / 2.0).floor() * spp).round() as usize
+            }
+            None => x.len() / 2,
+        }
+        .clamp(1, x.len().saturating_sub(1).max(1));
         let (m1, m2) = (mean(&x[..half]), mean(&x[half..]));
         let halves = if phi > 0.0 { (m1 - m2).abs() / phi } else { (m1 - m2).abs() };
         if err < self.params.tolerance * value.abs() && halves <= 2.0 * err {
-            self.state.converged_start = Some(start);
+            // The start before the trim to whole periods, so that the result repeats exactly
+            // this estimate (a trimmed start would re-detect the period on a shorter window).
+            self.state.converged_start = Some(detected);
             true
         } else {
             false
@@ -783,7 +801,13 @@ impl<T: Real> Sim<T> {
             );
         }
         if se.is_none() {
-            warnings.push("the averaging window is too short for a standard error".into());
+            warnings.push(match period {
+                Some(p) => format!(
+                    "η(t) is periodic (period γt = {p:.1}) and the averaging window holds fewer than \
+                     {MIN_PERIODS} periods: no standard error"
+                ),
+                None => "the averaging window is too short for a standard error".into(),
+            });
         }
         let regimes: Vec<Regime> = st.theta_unwrapped.iter().map(|th| classify(&th[start.min(th.len())..])).collect();
         let tt: Vec<f64> = regimes

@@ -129,3 +129,30 @@ fn stop_converged_agrees_with_the_fixed_window_in_fewer_steps() {
     assert!((a - b).abs() <= 2.0 * both, "converged {a} ± {err} vs fixed {b} ± {:?}", fixed.eta_stderr);
     assert!(err < 0.01 * a.abs());
 }
+
+#[test]
+fn stop_converged_on_a_tumbling_vesicle_stops_on_whole_periods_and_keeps_the_error_it_stopped_on() {
+    // Regression (fig2 at R0 = 20): `stop = converged` stopped tumbling runs on a 0.1 %
+    // error from two blocks of two periods, while the result's estimate, from a re-trimmed
+    // window, said 3 %. Now the error comes from at least MIN_PERIODS per-period means, and
+    // the result repeats the estimate the stop was decided on.
+    let tol = 0.01;
+    let p = Params { stop: StopMode::Converged, min_window: 10.0, tolerance: tol, ..single(16.0) };
+    let conv = Simulation::new(p).unwrap().run(&mut ()).unwrap().result;
+    assert_eq!(conv.regime, Regime::Tumbling);
+    assert!(conv.stopped_early, "did not converge: {conv:#?}");
+    let (eta, err, period) = (conv.eta.unwrap(), conv.eta_stderr.unwrap(), conv.period.unwrap());
+    assert!(err < tol * eta, "stopped at η = {eta} ± {err}, above the tolerance {tol}");
+    let w = conv.window;
+    let periods = (w[1] - w[0]) / period;
+    assert!(periods >= 4.0 - 0.05, "window {w:?} holds {periods:.2} periods of {period}");
+    // The same quantity as the fixed 30–90 window: they agree within twice the combined error.
+    let fixed = Simulation::new(single(16.0)).unwrap().run(&mut ()).unwrap().result;
+    let both = err.hypot(fixed.eta_stderr.unwrap());
+    assert!(
+        (eta - fixed.eta.unwrap()).abs() <= 2.0 * both,
+        "converged {eta} ± {err} vs fixed {:?} ± {:?}",
+        fixed.eta,
+        fixed.eta_stderr
+    );
+}

@@ -57,6 +57,65 @@ pub fn block_average(x: &[f64], min_block: usize) -> Option<BlockEstimate> {
     Some(best)
 }
 
+/// Fewest whole periods a periodic signal needs for a standard error.
+pub const MIN_PERIODS: usize = 4;
+
+/// Mean of a periodic `x` over its last k = ⌊n / `samples_per_period`⌋ whole periods, with the
+/// standard error from the k per-period means (each period one sample: the oscillation
+/// itself averages out inside a period, so what is left between periods is the noise and any
+/// misfit of the period). None with fewer than [`MIN_PERIODS`] periods: two or three
+/// nearly equal means say nothing about their scatter, and block averaging with blocks
+/// shorter than a period mistakes the oscillation for noise.
+///
+/// The error is scaled by the Student-t quantile for one standard deviation at k − 1
+/// degrees of freedom, approximated by 1 + 0.6/(k − 1) (1.20 at 3, 1.11 at 5, 1.06 at 10;
+/// exact values 1.20, 1.11, 1.05), since k is small.
+///
+/// The second value is the drift over the window: |b|·W/√12, with b the least-squares slope
+/// of the per-period means (per sample) and W the window's length in samples. It is taken
+/// from the period means rather than from the samples, because a lopsided oscillation (a
+/// sawtooth) has a nonzero slope over whole periods without any drift.
+pub fn period_average(x: &[f64], samples_per_period: f64) -> Option<(BlockEstimate, f64)> {
+    if samples_per_period.is_nan() || samples_per_period < 1.0 {
+        return None;
+    }
+    let k = (x.len() as f64 / samples_per_period).floor() as usize;
+    if k < MIN_PERIODS {
+        return None;
+    }
+    // The last k periods, aligned to the end of the series (the most settled part).
+    let end = x.len() as f64;
+    let bound = |i: usize| (end - (k - i) as f64 * samples_per_period).round().max(0.0) as usize;
+    let from = whole_periods_start(x.len(), samples_per_period);
+    let period_mean = |i: usize| mean(&x[bound(i)..bound(i + 1).min(x.len())]);
+    // Two passes (no cancellation when the periods agree to 1e-8 of the mean).
+    let mp = (0..k).map(period_mean).sum::<f64>() / k as f64;
+    let var = (0..k).map(|i| (period_mean(i) - mp).powi(2)).sum::<f64>() / (k as f64 - 1.0);
+    let t = 1.0 + 0.6 / (k as f64 - 1.0);
+    // Slope of the period means against the period index, centred: Σ(i − c)(m_i − m̄)/Σ(i − c)².
+    let c = (k as f64 - 1.0) / 2.0;
+    let sxx = (0..k).map(|i| (i as f64 - c).powi(2)).sum::<f64>();
+    let sxy = (0..k).map(|i| (i as f64 - c) * (period_mean(i) - mp)).sum::<f64>();
+    let drift = (sxy / sxx).abs() / samples_per_period * (x.len() - from) as f64 / 12f64.sqrt();
+    let est = BlockEstimate {
+        mean: mean(&x[from..]),
+        stderr: t * (var / k as f64).sqrt(),
+        block_len: samples_per_period.round() as usize,
+        blocks: k,
+    };
+    Some((est, drift))
+}
+
+/// Index where the last ⌊n / `samples_per_period`⌋ whole periods of a series of n samples
+/// begin (0 when not even one period fits): the window [`period_average`] averages.
+pub fn whole_periods_start(n: usize, samples_per_period: f64) -> usize {
+    if samples_per_period.is_nan() || samples_per_period < 1.0 {
+        return 0;
+    }
+    let k = (n as f64 / samples_per_period).floor();
+    (n as f64 - k * samples_per_period).round().max(0.0) as usize
+}
+
 /// The dominant period of `x` (sampled every `dt`), when the periodogram has a clear peak: at
 /// least two periods in the series, a peak power above 20× the median power, and fluctuations
 /// above 1e-9 of the mean (not round-off). The series is
@@ -182,6 +241,68 @@ mod tests {
         // 24 periods in the record: frequency resolution 1/300, refined by the parabola.
         assert!((p - 12.5).abs() < 0.2, "period {p}");
         assert!(dominant_period(&noise, dt).is_none(), "white noise has no dominant period");
+    }
+
+    /// A lopsided oscillation like η(t) of a tumbling vesicle (a sharp peak once per
+    /// half-turn), period `p` samples, around mean `mu` (the harmonics average to zero over a
+    /// period), plus AR(1) noise of amplitude `noise`.
+    fn tumbling_like(n: usize, p: f64, mu: f64, noise: f64, seed: u64) -> Vec<f64> {
+        let e = ar1(n, 0.8, seed);
+        (0..n)
+            .map(|i| {
+                let ph = 2.0 * std::f64::consts::PI * i as f64 / p;
+                mu + 0.25 * ph.sin() + 0.12 * (2.0 * ph).sin() + 0.06 * (3.0 * ph).cos() + noise * e[i]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn period_average_needs_four_periods_and_its_error_covers_the_true_mean() {
+        let p = 180.0;
+        assert!(period_average(&tumbling_like(719, p, 1.9, 0.01, 1), p).is_none(), "3.99 periods");
+        let (e, _) = period_average(&tumbling_like(720, p, 1.9, 0.01, 1), p).unwrap();
+        assert_eq!(e.blocks, 4);
+        // Coverage over 200 noise realisations and window ends between 4 and 6 periods, with
+        // the period known to 1 % (as from the drift of θ): the stated error must cover the
+        // true mean as a 1σ error would: 68 % within 1σ, and within 2σ the t distribution's
+        // P(|T| < 2·t₁) ≈ 90–92 % at 3–5 degrees of freedom (not 95 %: the t factor is the
+        // one for 1σ). Allowed: at least 55 % and 85 %, about 4 binomial standard deviations
+        // (±3.3 % and ±2 % at 200 draws) below. The old estimate (block averaging over two
+        // blocks of two periods, or one-sample blocks) covers 12 % within 1σ here.
+        let (mut in1, mut in2, mut errs) = (0, 0, Vec::new());
+        for seed in 0..200u64 {
+            let n = 730 + (seed as usize * 7) % 360;
+            let x = tumbling_like(n, p, 1.9, 0.01, seed + 10);
+            let (e, drift) = period_average(&x, p * 1.01).unwrap();
+            let se = e.stderr.hypot(drift);
+            let dev = (e.mean - 1.9).abs();
+            in1 += (dev <= se) as u32;
+            in2 += (dev <= 2.0 * se) as u32;
+            errs.push(se);
+        }
+        assert!(in1 >= 110 && in2 >= 170, "coverage 1σ {in1}/200, 2σ {in2}/200");
+        // The error is stable from one window end to the next (the old two-block estimate
+        // jumped 30× between neighbouring samples): the spread of the stated errors over
+        // the realisations stays within a factor of 10 between its 5th and 95th percentiles.
+        errs.sort_by(|a, b| a.total_cmp(b));
+        let (lo, hi) = (errs[10], errs[190]);
+        assert!(hi < 10.0 * lo, "stated errors from {lo:e} to {hi:e}");
+    }
+
+    #[test]
+    fn period_average_sees_a_drift_that_the_period_means_share() {
+        // A mean creeping up by 0.02 over the window: the drift term must be about
+        // 0.02/√12 ≈ 0.0058 (a linear ramp of total rise R has spread R/√12).
+        let p = 100.0;
+        let n = 1000;
+        let x: Vec<f64> =
+            tumbling_like(n, p, 1.0, 0.0, 3).iter().enumerate().map(|(i, v)| v + 0.02 * i as f64 / n as f64).collect();
+        let (_, drift) = period_average(&x, p).unwrap();
+        assert!((drift - 0.02 / 12f64.sqrt()).abs() < 0.1 * 0.02 / 12f64.sqrt(), "drift {drift}");
+        // And a lopsided oscillation without drift has none (the slope of the samples over
+        // whole periods would not be zero for this shape).
+        let (_, none) = period_average(&tumbling_like(n, p, 1.0, 0.0, 3), p).unwrap();
+        assert!(none < 1e-12, "drift {none}");
     }
 
     #[test]
