@@ -16,7 +16,9 @@
 use crate::boundary::Boundary;
 use crate::flags::FlagFiller;
 use crate::fluid::{Fluid, FluidConfig, FluidError, WallStress};
-use crate::ibm::{interpolate::interpolate, spread::spread, DeltaKernel};
+use crate::ibm::interpolate::{interpolate, interpolate_kept};
+use crate::ibm::spread::{spread, spread_keep};
+use crate::ibm::{DeltaKernel, Stencil};
 use crate::membrane::repulsion::{self, Domain, Repulsion};
 use crate::membrane::{Mechanics, Membrane};
 use crate::precision::Real;
@@ -52,6 +54,9 @@ pub struct Suspension<T: Real> {
     membranes: Vec<Membrane>,
     cfg: SuspensionConfig,
     filler: FlagFiller,
+    /// Each node's IBM stencil, kept from spreading for the interpolation (all membranes'
+    /// nodes one after the other).
+    stencils: Vec<(Stencil, Stencil)>,
 }
 
 impl<T: Real> Suspension<T> {
@@ -61,13 +66,25 @@ impl<T: Real> Suspension<T> {
             m.ensure_scratch();
         }
         let max_nodes = membranes.iter().map(|m| m.len()).max().unwrap_or(0);
-        let mut s = Suspension { fluid: Fluid::new(cfg.fluid)?, membranes, cfg, filler: FlagFiller::new(max_nodes) };
+        let mut s = Suspension {
+            fluid: Fluid::new(cfg.fluid)?,
+            membranes,
+            cfg,
+            filler: FlagFiller::new(max_nodes),
+            stencils: Vec::new(),
+        };
+        s.size_stencils();
         s.refill_flags();
         match init {
             FluidInit::Shear => s.fluid.init_shear(),
             FluidInit::Rest => s.fluid.init_rest(),
         }
         Ok(s)
+    }
+
+    fn size_stencils(&mut self) {
+        let n = self.membranes.iter().map(|m| m.len()).sum();
+        self.stencils.resize(n, (Stencil::EMPTY, Stencil::EMPTY));
     }
 
     /// Whether the viscosity contrast needs flags at all (Λ ≠ 1).
@@ -95,6 +112,18 @@ impl<T: Real> Suspension<T> {
 
     /// One coupled time step; returns the wall stress.
     pub fn step(&mut self) -> WallStress {
+        self.advance(false)
+    }
+
+    /// The same step by the reference paths: the all-pairs repulsion
+    /// (`repulsion::apply_reference`), and stencils computed afresh for spreading and again
+    /// for interpolating (`ibm::spread::spread`, `ibm::interpolate::interpolate`). `step`
+    /// must agree with it to the bit (`tests::the_coupled_step_equals_its_reference_path_bit_for_bit`).
+    pub fn step_reference(&mut self) -> WallStress {
+        self.advance(true)
+    }
+
+    fn advance(&mut self, reference: bool) -> WallStress {
         let grid = self.fluid.grid();
         let boundary = self.cfg.fluid.boundary;
         let kernel = self.cfg.kernel;
@@ -104,12 +133,23 @@ impl<T: Real> Suspension<T> {
                 m.internal_forces(&self.cfg.mechanics);
             }
             let dom = self.domain();
-            repulsion::apply(&mut self.membranes, &self.cfg.repulsion, &dom);
-            // 2. spread
+            if reference {
+                repulsion::apply_reference(&mut self.membranes, &self.cfg.repulsion, &dom);
+            } else {
+                repulsion::apply(&mut self.membranes, &self.cfg.repulsion, &dom);
+            }
+            // 2. spread, keeping the stencils for step 4 (the nodes do not move in between)
             let field = self.fluid.force_mut();
             field.clear();
+            let mut kept = &mut self.stencils[..];
             for m in &self.membranes {
-                spread(m, kernel, &grid, &boundary, field);
+                let (mine, rest) = kept.split_at_mut(m.len());
+                if reference {
+                    spread(m, kernel, &grid, &boundary, field);
+                } else {
+                    spread_keep(m, kernel, &grid, &boundary, field, mine);
+                }
+                kept = rest;
             }
         }
         // 3. collide and stream
@@ -117,8 +157,15 @@ impl<T: Real> Suspension<T> {
         if !self.membranes.is_empty() {
             // 4. interpolate the post-stream velocity and move
             let fluid = &mut self.fluid;
+            let mut kept = &self.stencils[..];
             for m in self.membranes.iter_mut() {
-                interpolate(m, kernel, &grid, &boundary, |x, y| fluid.velocity_memo(x, y));
+                let (mine, rest) = kept.split_at(m.len());
+                kept = rest;
+                if reference {
+                    interpolate(m, kernel, &grid, &boundary, |x, y| fluid.velocity_memo(x, y));
+                } else {
+                    interpolate_kept(m, mine, |x, y| fluid.velocity_memo(x, y));
+                }
                 for (p, v) in m.pos.iter_mut().zip(&m.vel) {
                     p[0] += v[0];
                     p[1] += v[1];
@@ -151,6 +198,7 @@ impl<T: Real> Suspension<T> {
         for m in self.membranes.iter_mut() {
             m.ensure_scratch();
         }
+        self.size_stencils();
         self.refill_flags();
     }
 

@@ -240,3 +240,66 @@ fn lagged_velocity_regression_linear2_kernel_stays_stable() {
     let u = s.fluid().max_speed();
     assert!(u < 2e-3, "max |u| = {u:e}");
 }
+
+/// Eight vesicles pressed together in a 48 × 40 channel at Λ = 5 with repulsion between them
+/// and from the walls, two of them across the periodic seam.
+fn crowded_channel() -> Suspension<f64> {
+    let (r0, tau_out) = (5.0, 1.0);
+    let nu = (tau_out - 0.5) / 3.0;
+    let gamma = 0.5 * nu / (r0 * r0);
+    let cfg = SuspensionConfig {
+        fluid: FluidConfig {
+            nx: 48,
+            ny: 40,
+            boundary: Boundary::Channel { lat_u_wall: gamma * 40.0 },
+            collision: TRT,
+            tau_out,
+            tau_in: 0.5 + 5.0 * (tau_out - 0.5),
+            lat_body_force: [0.0, 0.0],
+            threads: 1,
+        },
+        kernel: DeltaKernel::Peskin4,
+        mechanics: Mechanics { kappa: 0.01, kappa_p: 3.0, kappa_a: 0.01 },
+        repulsion: Repulsion { strength: 5e-3, cutoff: 2.0, wall_strength: 5e-3, wall_cutoff: 2.0 },
+    };
+    let centres =
+        [[2.0, 8.0], [13.5, 8.5], [25.0, 7.5], [36.5, 8.0], [46.0, 19.0], [8.0, 19.5], [19.0, 31.0], [31.0, 30.5]];
+    let ms = centres
+        .iter()
+        .enumerate()
+        .map(|(k, c)| Membrane::from_nodes(ellipse_nodes(r0, 0.8, 1.0, *c, (20.0 * k as f64).to_radians())))
+        .collect();
+    Suspension::new(cfg, ms, FluidInit::Shear).unwrap()
+}
+
+#[test]
+fn the_coupled_step_equals_its_reference_path_bit_for_bit() {
+    // `step` culls the repulsion's node pairs and keeps the spreading stencils for the
+    // interpolation; `step_reference` does neither. 400 steps: the repulsion is active from the
+    // start (centres 11.5 apart for axes of about 2 × 6.1) and the vesicles move by a node gap.
+    let (mut fast, mut slow) = (crowded_channel(), crowded_channel());
+    for _ in 0..400 {
+        let (a, b) = (fast.step(), slow.step_reference());
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    }
+    let bits = |s: &Suspension<f64>| -> Vec<u64> {
+        let mut v: Vec<u64> = s.fluid().populations().iter().map(|x| x.to_bits()).collect();
+        for m in s.membranes() {
+            v.extend(m.pos.iter().flat_map(|p| [p[0].to_bits(), p[1].to_bits()]));
+        }
+        v
+    };
+    assert!(bits(&fast) == bits(&slow), "the fast step left its reference path");
+    // And the repulsion did act: some nodes are closer than the cut-off to another vesicle.
+    let ms = fast.membranes();
+    let close = ms.iter().enumerate().any(|(i, a)| {
+        ms[i + 1..].iter().any(|b| {
+            a.pos.iter().any(|p| {
+                b.pos.iter().any(|q| {
+                    ((p[0] - q[0]).rem_euclid(48.0).min((q[0] - p[0]).rem_euclid(48.0))).hypot(p[1] - q[1]) < 2.0
+                })
+            })
+        })
+    });
+    assert!(close, "no two vesicles within the repulsion's reach");
+}

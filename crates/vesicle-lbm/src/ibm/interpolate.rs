@@ -2,7 +2,7 @@
 //! U_k = Σ_x u(x) W(x − X_k) (numerics.md §2.2). The velocity comes from a function of the
 //! lattice node, so the caller decides how it is computed (the coupled step gathers the
 //! post-stream velocity on demand, `Fluid::velocity_memo`).
-use super::{stencil, DeltaKernel};
+use super::{stencil, DeltaKernel, Stencil};
 use crate::boundary::Boundary;
 use crate::field::Grid;
 use crate::membrane::Membrane;
@@ -17,15 +17,32 @@ pub fn interpolate(
 ) {
     for (p, v) in m.pos.iter().zip(m.vel.iter_mut()) {
         let (sx, sy) = stencil(kernel, grid, boundary, *p);
-        let mut u = [0.0; 2];
-        for b in 0..sy.n {
-            for a in 0..sx.n {
-                let w = sx.w[a] * sy.w[b];
-                let (ux, uy) = u_at(sx.idx[a], sy.idx[b]);
-                u[0] += w * ux;
-                u[1] += w * uy;
-            }
-        }
-        *v = u;
+        *v = interpolate_node(&sx, &sy, &mut u_at);
     }
+}
+
+/// [`interpolate`] with the stencils [`super::spread::spread_keep`] kept for these very
+/// positions (the same numbers, without computing the stencils again).
+pub(crate) fn interpolate_kept(
+    m: &mut Membrane,
+    kept: &[(Stencil, Stencil)],
+    mut u_at: impl FnMut(usize, usize) -> (f64, f64),
+) {
+    for (v, k) in m.vel.iter_mut().zip(kept) {
+        *v = interpolate_node(&k.0, &k.1, &mut u_at);
+    }
+}
+
+#[inline]
+fn interpolate_node(sx: &Stencil, sy: &Stencil, u_at: &mut impl FnMut(usize, usize) -> (f64, f64)) -> [f64; 2] {
+    let mut u = [0.0; 2];
+    for b in 0..sy.n {
+        for a in 0..sx.n {
+            let w = sx.w[a] * sy.w[b];
+            let (ux, uy) = u_at(sx.idx[a], sy.idx[b]);
+            u[0] += w * ux;
+            u[1] += w * uy;
+        }
+    }
+    u
 }

@@ -23,6 +23,11 @@ pub(crate) struct Stencil {
     pub n: usize,
 }
 
+impl Stencil {
+    /// No nodes (a placeholder in kept-stencil buffers).
+    pub const EMPTY: Stencil = Stencil { idx: [0; 4], w: [0.0; 4], n: 0 };
+}
+
 /// The 2D stencil of a node at `pos`: x periodic, y wrapped (periodic box) or clipped and
 /// renormalised (channel).
 pub(crate) fn stencil(kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, pos: [f64; 2]) -> (Stencil, Stencil) {

@@ -1,6 +1,6 @@
 //! Spreading node forces to the lattice: F(x) = Σ_k F_k W(x − X_k) (numerics.md §2.2). With
 //! Δx = 1 this is the force per cell, which Guo's scheme takes as the force density.
-use super::{stencil, DeltaKernel};
+use super::{stencil, DeltaKernel, Stencil};
 use crate::boundary::Boundary;
 use crate::field::Grid;
 use crate::forcing::ForceField;
@@ -11,11 +11,33 @@ use crate::precision::Real;
 pub fn spread<T: Real>(m: &Membrane, kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, field: &mut ForceField<T>) {
     for (p, f) in m.pos.iter().zip(&m.force) {
         let (sx, sy) = stencil(kernel, grid, boundary, *p);
-        for b in 0..sy.n {
-            for a in 0..sx.n {
-                let w = sx.w[a] * sy.w[b];
-                field.add(sx.idx[a], sy.idx[b], w * f[0], w * f[1]);
-            }
+        spread_node(&sx, &sy, f, field);
+    }
+}
+
+/// [`spread`], keeping each node's stencil in `kept` (one per node) for
+/// [`super::interpolate::interpolate_kept`]: the nodes do not move between spreading and
+/// interpolating, so the coupled step need not compute the stencils twice.
+pub(crate) fn spread_keep<T: Real>(
+    m: &Membrane,
+    kernel: DeltaKernel,
+    grid: &Grid,
+    boundary: &Boundary,
+    field: &mut ForceField<T>,
+    kept: &mut [(Stencil, Stencil)],
+) {
+    for ((p, f), k) in m.pos.iter().zip(&m.force).zip(kept.iter_mut()) {
+        *k = stencil(kernel, grid, boundary, *p);
+        spread_node(&k.0, &k.1, f, field);
+    }
+}
+
+#[inline]
+fn spread_node<T: Real>(sx: &Stencil, sy: &Stencil, f: &[f64; 2], field: &mut ForceField<T>) {
+    for b in 0..sy.n {
+        for a in 0..sx.n {
+            let w = sx.w[a] * sy.w[b];
+            field.add(sx.idx[a], sy.idx[b], w * f[0], w * f[1]);
         }
     }
 }

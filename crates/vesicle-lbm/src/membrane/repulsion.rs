@@ -46,10 +46,23 @@ fn potential(d: f64, eps: f64, rc: f64) -> f64 {
     eps * rc * s * s * s / 3.0 + eps * (-d).max(0.0)
 }
 
-/// Minimal-image x separation.
+/// Minimal-image x separation, dx − lx·round(dx/lx).
+///
+/// The cases |dx/lx| < 1.5 (round = 0 or ±1) are branches giving the same value: a portable
+/// x86-64 build has no rounding instruction and calls libm's `round`, which was 8 % of a
+/// crowded step (12 vesicles at φ = 30 %).
 #[inline]
 fn wrap_dx(dx: f64, lx: f64) -> f64 {
-    dx - lx * (dx / lx).round()
+    let r = dx / lx;
+    if r.abs() < 0.5 {
+        dx
+    } else if (0.5..1.5).contains(&r) {
+        dx - lx
+    } else if r <= -0.5 && r > -1.5 {
+        dx + lx
+    } else {
+        dx - lx * r.round()
+    }
 }
 
 /// Whether the bounding boxes of two membranes (periodic in x) come within `margin`.
@@ -61,8 +74,45 @@ fn boxes_near(a: &[f64; 4], b: &[f64; 4], lx: f64, margin: f64) -> bool {
     (dx <= ha + hb + margin || ha + hb + margin >= 0.5 * lx) && y_near
 }
 
+/// Vesicles whose bounding boxes `apply` keeps on the stack (more fall back to recomputing
+/// them per pair).
+const BOUNDS_ON_STACK: usize = 64;
+
 /// Adds the repulsion forces to every membrane's `force` (call after the internal forces).
+///
+/// Each box is computed once (not once per pair: O(N²) passes over the nodes were 7 % of a
+/// crowded step), and in a near pair only the nodes of the first membrane within r_c of the
+/// second's box look at its nodes. The pairs that interact, and the order in which their
+/// forces are added, are those of [`apply_reference`], so the forces are the same to the bit
+/// (`tests::the_culled_repulsion_equals_the_all_pairs_reference_bit_for_bit`).
 pub fn apply(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
+    let nv = membranes.len();
+    if rep.strength > 0.0 {
+        let mut stack = [[0.0; 4]; BOUNDS_ON_STACK];
+        if nv <= BOUNDS_ON_STACK {
+            for (b, m) in stack.iter_mut().zip(membranes.iter()) {
+                *b = m.bounds();
+            }
+        }
+        let bounds = |ms: &[Membrane], i: usize| if nv <= BOUNDS_ON_STACK { stack[i] } else { ms[i].bounds() };
+        for i in 0..nv {
+            let bi = bounds(membranes, i);
+            for j in i + 1..nv {
+                let bj = bounds(membranes, j);
+                if !boxes_near(&bi, &bj, dom.lx, rep.cutoff) {
+                    continue;
+                }
+                let (lo, hi) = membranes.split_at_mut(j);
+                pair(&mut lo[i], &mut hi[0], rep, dom.lx, Some(&bj));
+            }
+        }
+    }
+    walls(membranes, rep, dom);
+}
+
+/// The all-pairs repulsion (every pair's boxes recomputed, every node against every node):
+/// the reference `apply` is tested against.
+pub fn apply_reference(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
     let nv = membranes.len();
     if rep.strength > 0.0 {
         for i in 0..nv {
@@ -72,10 +122,14 @@ pub fn apply(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
                     continue;
                 }
                 let (lo, hi) = membranes.split_at_mut(j);
-                pair(&mut lo[i], &mut hi[0], rep, dom.lx);
+                pair(&mut lo[i], &mut hi[0], rep, dom.lx, None);
             }
         }
     }
+    walls(membranes, rep, dom);
+}
+
+fn walls(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
     if let (Some((bottom, top)), true) = (dom.walls, rep.wall_strength > 0.0) {
         for m in membranes.iter_mut() {
             let b = m.bounds();
@@ -95,9 +149,27 @@ pub fn apply(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
     }
 }
 
-fn pair(a: &mut Membrane, b: &mut Membrane, rep: &Repulsion, lx: f64) {
+/// The forces between the nodes of `a` and `b`. With `b_box`, a node of `a` whose distance
+/// to that box is at least r_c skips b's nodes: each of them is then at least r_c away (the
+/// periodic distance to b's box centre, less its half-width, bounds the distance to any of
+/// its nodes from below), and the all-pairs loop would skip every one of them too. The test
+/// keeps a margin of 1e-9·(1 + |x|) against rounding in the box's centre and half-width.
+fn pair(a: &mut Membrane, b: &mut Membrane, rep: &Repulsion, lx: f64, b_box: Option<&[f64; 4]>) {
     let rc2 = rep.cutoff * rep.cutoff;
+    // (centre x, half-width + r_c + margin, y low − r_c − margin, y high + r_c + margin).
+    let cull = b_box.and_then(|bb| {
+        let (c, h) = (0.5 * (bb[0] + bb[1]), 0.5 * (bb[1] - bb[0]));
+        let margin = 1e-9 * (1.0 + bb[0].abs().max(bb[1].abs()).max(bb[2].abs()).max(bb[3].abs()));
+        let reach = h + rep.cutoff + margin;
+        // A box reaching half-way round the period has no useful x bound.
+        (reach < 0.5 * lx).then_some((c, reach, bb[2] - rep.cutoff - margin, bb[3] + rep.cutoff + margin))
+    });
     for (pa, fa) in a.pos.iter().zip(a.force.iter_mut()) {
+        if let Some((c, reach, ylo, yhi)) = cull {
+            if pa[1] <= ylo || pa[1] >= yhi || wrap_dx(pa[0] - c, lx).abs() >= reach {
+                continue;
+            }
+        }
         for (pb, fb) in b.pos.iter().zip(b.force.iter_mut()) {
             let dx = wrap_dx(pa[0] - pb[0], lx);
             let dy = pa[1] - pb[1];
@@ -221,6 +293,67 @@ mod tests {
         assert!(fmax > 1e-4, "wall and pair forces are active");
         // Central differences of a C² potential: O(h²) truncation, O(ε_mach U/h) cancellation.
         assert!(worst < 1e-7 * fmax, "max |F + ∇U| = {worst:e} (max F {fmax:e})");
+    }
+
+    /// A crowded, deterministic arrangement: `n` small ellipses on a jittered lattice in a
+    /// 40-wide periodic box, some pressed together, some across the seam, and some with
+    /// x shifted by ±lx or 2·lx (unwrapped coordinates, as vesicles that lapped the box).
+    fn crowd(n: usize, r: f64) -> Vec<Membrane> {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let per_row = 6;
+        (0..n)
+            .map(|k| {
+                let (i, j) = (k % per_row, k / per_row);
+                let lap = [0.0, 40.0, -40.0, 80.0][k % 4];
+                let c = [i as f64 * 40.0 / per_row as f64 + 1.5 * rnd() + lap, 3.0 + j as f64 * 2.1 * r + 0.8 * rnd()];
+                Membrane::from_nodes(ellipse_nodes(r, 0.9, 1.0, c, 6.0 * rnd()))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_culled_repulsion_equals_the_all_pairs_reference_bit_for_bit() {
+        let rep = Repulsion { strength: 1e-3, cutoff: 2.0, wall_strength: 2e-3, wall_cutoff: 2.5 };
+        // 30 vesicles (boxes on the stack) and 70 (more than BOUNDS_ON_STACK: recomputed).
+        for (n, r) in [(30, 3.2), (70, 1.6)] {
+            let dom = Domain { lx: 40.0, walls: Some((-0.5, 3.0 + (n / 6) as f64 * 2.1 * r + 4.0)) };
+            let mut fast = crowd(n, r);
+            for m in fast.iter_mut() {
+                m.force.iter_mut().for_each(|f| *f = [0.0; 2]);
+            }
+            let mut slow = fast.clone();
+            apply(&mut fast, &rep, &dom);
+            apply_reference(&mut slow, &rep, &dom);
+            let (mut active, mut nodes) = (0, 0);
+            for (a, b) in fast.iter().zip(&slow) {
+                for (fa, fb) in a.force.iter().zip(&b.force) {
+                    assert_eq!(fa[0].to_bits(), fb[0].to_bits());
+                    assert_eq!(fa[1].to_bits(), fb[1].to_bits());
+                    active += (fa[0] != 0.0 || fa[1] != 0.0) as usize;
+                    nodes += 1;
+                }
+            }
+            // The arrangement is crowded enough to test something: a good share of the nodes
+            // feel a neighbour or a wall, and not all of them.
+            assert!(active > nodes / 10 && active < nodes, "{active} of {nodes} nodes feel a force");
+        }
+    }
+
+    #[test]
+    fn the_branchy_minimal_image_equals_the_rounding_one() {
+        let lx = 40.0;
+        for k in -2000..=2000 {
+            for dx in [k as f64 * 0.05, k as f64 * 0.05 + 1e-13, k as f64 * 0.05 - 1e-13, 20.0, -20.0, 60.0, -60.0] {
+                let want = dx - lx * (dx / lx).round();
+                assert_eq!(wrap_dx(dx, lx), want, "dx = {dx}");
+            }
+        }
     }
 
     #[test]
