@@ -6,7 +6,7 @@
 //! with x_{2m} ≤ i < x_{2m+1} are flagged — the same answer as the crossing test, including
 //! the measure-zero case of a node on an edge. Polygons are filled in unwrapped coordinates and
 //! the column index wrapped (periodic x); flags are OR-ed over vesicles, so an overlap cannot
-//! toggle parity. Cost O(edges × rows) per vesicle.
+//! toggle parity. Cost O(edges + crossings · log crossings) per vesicle.
 use crate::field::Grid;
 use crate::membrane::Membrane;
 
@@ -14,69 +14,100 @@ use crate::membrane::Membrane;
 /// touches only those rows).
 #[derive(Debug, Clone, Default)]
 pub struct FlagFiller {
-    crossings: Vec<f64>,
+    /// (row, x) of every crossing of one polygon.
+    crossings: Vec<(usize, f64)>,
     rows: Option<(usize, usize)>,
+}
+
+/// ⌈x⌉ for |x| < 2⁶³ without libm (a portable x86-64 build has no rounding instruction, and
+/// `ceil` was a call per crossing).
+#[inline]
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x {
+        t + 1
+    } else {
+        t
+    }
 }
 
 impl FlagFiller {
     /// A filler with room for polygons of up to `max_nodes` nodes (more only costs one
     /// allocation the first time).
     pub fn new(max_nodes: usize) -> Self {
-        FlagFiller { crossings: Vec::with_capacity(max_nodes), rows: None }
+        FlagFiller { crossings: Vec::with_capacity(2 * max_nodes), rows: None }
     }
 
     /// Clears the previously flagged rows and flags the insides of `membranes`. Returns the
     /// number of flagged nodes (0 means the uniform-τ path can run).
+    ///
+    /// One pass over a polygon's edges collects the crossings of every row at once (an edge
+    /// from y_a to y_b crosses the rows j with min ≤ j < max, which is the half-open rule
+    /// (y_a > j) ≠ (y_b > j)); sorted by row and then x, they pair up row by row as before.
+    /// That is O(edges + crossings·log) per vesicle where testing every edge against every
+    /// row was O(edges × rows), 12 % of a crowded step.
     pub fn refill(&mut self, membranes: &[Membrane], grid: &Grid, inside: &mut [u8]) -> usize {
         if let Some((lo, hi)) = self.rows.take() {
             inside[grid.cell(0, lo)..grid.cell(0, hi) + grid.nx].fill(0);
         }
         let mut count = 0;
         let mut rows: Option<(usize, usize)> = None;
+        let ny = grid.ny as i64;
         for m in membranes {
-            let b = m.bounds();
-            let j0 = (b[2].ceil().max(0.0)) as usize;
-            let j1f = b[3].floor().min(grid.ny as f64 - 1.0);
-            if j1f < j0 as f64 {
+            let n = m.pos.len();
+            self.crossings.clear();
+            for k in 0..n {
+                let (a, b) = (m.pos[k], m.pos[(k + 1) % n]);
+                let (lo, hi) = if a[1] < b[1] { (a[1], b[1]) } else { (b[1], a[1]) };
+                let mut j = ceil_i64(lo).max(0);
+                while j < ny && (j as f64) < hi {
+                    let yj = j as f64;
+                    if (a[1] > yj) != (b[1] > yj) {
+                        self.crossings.push((j as usize, a[0] + (yj - a[1]) * (b[0] - a[0]) / (b[1] - a[1])));
+                    }
+                    j += 1;
+                }
+            }
+            if self.crossings.is_empty() {
                 continue;
             }
-            let j1 = j1f as usize;
+            self.crossings.sort_unstable_by(|p, q| p.0.cmp(&q.0).then(p.1.total_cmp(&q.1)));
+            let (j0, j1) = (self.crossings[0].0, self.crossings[self.crossings.len() - 1].0);
             rows = Some(match rows {
                 None => (j0, j1),
                 Some((lo, hi)) => (lo.min(j0), hi.max(j1)),
             });
-            for j in j0..=j1 {
-                count += self.fill_row(m, j, grid, inside);
+            let mut rest = &self.crossings[..];
+            while let Some(&(j, _)) = rest.first() {
+                let len = rest.iter().position(|c| c.0 != j).unwrap_or(rest.len());
+                count += fill_row(&rest[..len], j, grid, inside);
+                rest = &rest[len..];
             }
         }
         self.rows = rows;
         count
     }
+}
 
-    fn fill_row(&mut self, m: &Membrane, j: usize, grid: &Grid, inside: &mut [u8]) -> usize {
-        let yj = j as f64;
-        let n = m.pos.len();
-        self.crossings.clear();
-        for k in 0..n {
-            let (a, b) = (m.pos[k], m.pos[(k + 1) % n]);
-            if (a[1] > yj) != (b[1] > yj) {
-                self.crossings.push(a[0] + (yj - a[1]) * (b[0] - a[0]) / (b[1] - a[1]));
-            }
+/// Flags the nodes between the crossings of row `j` taken in pairs (x_a ≤ i < x_b: i from
+/// ⌈x_a⌉ to ⌈x_b⌉ − 1, wrapped in x), and returns how many were not flagged before.
+fn fill_row(crossings: &[(usize, f64)], j: usize, grid: &Grid, inside: &mut [u8]) -> usize {
+    let row = &mut inside[grid.cell(0, j)..grid.cell(0, j) + grid.nx];
+    let nx = grid.nx as i64;
+    let mut count = 0;
+    for pair in crossings.chunks_exact(2) {
+        let (mut i, i1) = (ceil_i64(pair[0].1), ceil_i64(pair[1].1));
+        // In runs that do not cross the periodic seam.
+        while i < i1 {
+            let w = grid.wrap_x(i);
+            let len = (i1 - i).min(nx - w as i64) as usize;
+            let run = &mut row[w..w + len];
+            count += run.iter().filter(|&&v| v == 0).count();
+            run.fill(1);
+            i += len as i64;
         }
-        self.crossings.sort_unstable_by(|p, q| p.total_cmp(q));
-        let mut count = 0;
-        let row = grid.cell(0, j);
-        for pair in self.crossings.chunks_exact(2) {
-            // Nodes i with x_a ≤ i < x_b: i from ceil(x_a) to ceil(x_b) − 1.
-            let (i0, i1) = (pair[0].ceil() as i64, pair[1].ceil() as i64);
-            for i in i0..i1 {
-                let c = row + grid.wrap_x(i);
-                count += (inside[c] == 0) as usize;
-                inside[c] = 1;
-            }
-        }
-        count
     }
+    count
 }
 
 /// Reference: the even–odd crossing test for one point against one polygon (brute force).
