@@ -118,6 +118,8 @@ pub struct Fluid<T: Real> {
     force: ForceField<T>,
     /// Post-stream velocities computed on demand this step (`velocity_memo`), stamped with the
     /// step count they belong to.
+    /// (Kept as one array of triples: as three arrays, the reads of the interpolation touch
+    /// three cache lines and a crowded step was 14 % slower, though the prefill stores vectors.)
     vel_memo: Vec<(u64, f64, f64)>,
     row_momentum: Vec<f64>,
     pool: Option<rayon::ThreadPool>,
@@ -262,6 +264,89 @@ impl<T: Real> Fluid<T> {
         let (_, ux, uy) = self.macroscopic(x, y);
         self.vel_memo[c] = (self.steps, ux, uy);
         (ux, uy)
+    }
+
+    /// Fills the velocity memo for the box of columns `x0..=x1` and rows `y0..=y1` (both
+    /// unwrapped: wrapped here, a box as wide as the grid covers whole rows), with the values
+    /// `velocity_memo` would compute: the same expression, node by node, in the same order,
+    /// but row by row over contiguous runs, so that the compiler vectorises it. The IBM
+    /// interpolation of a crowded suspension gathers more stencil nodes than a box holds, and
+    /// the scalar gather was 20 % of such a step. Nodes outside the box still work, computed
+    /// on demand by `velocity_memo`.
+    pub fn prefill_velocity(&mut self, x0: i64, x1: i64, y0: i64, y1: i64) {
+        let (nx, ny) = (self.grid.nx as i64, self.grid.ny as i64);
+        if x1 < x0 || y1 < y0 {
+            return;
+        }
+        let rows = (y1 - y0 + 1).min(ny);
+        let (c0, width) = if x1 - x0 + 1 >= nx { (0, nx) } else { (x0.rem_euclid(nx), x1 - x0 + 1) };
+        for j in 0..rows {
+            let y = (y0 + j).rem_euclid(ny) as usize;
+            // At most two runs: up to the seam and after it.
+            let first = width.min(nx - c0);
+            self.prefill_run(y, c0 as usize, first as usize);
+            if first < width {
+                self.prefill_run(y, 0, (width - first) as usize);
+            }
+        }
+    }
+
+    /// `prefill_velocity` over columns a..a+len of row y (within 0..nx).
+    fn prefill_run(&mut self, y: usize, a: usize, len: usize) {
+        let nx = self.grid.nx;
+        let b = a + len;
+        // Edge columns wrap their reads: the scalar path.
+        for x in [a, b - 1] {
+            if x == 0 || x == nx - 1 {
+                self.velocity_memo(x, y);
+            }
+        }
+        let (lo, hi) = (a.max(1), b.min(nx - 1));
+        if hi <= lo {
+            return;
+        }
+        let n = hi - lo;
+        let links = &self.links[y];
+        // Direction q of node x reads column x − dx of run (src_y, src_q): contiguous for the
+        // interior columns, whose reads never wrap.
+        let run = |q: usize| {
+            let l = links[q];
+            let start = ((l.src_y * Q + l.src_q) * nx + lo) as isize - l.dx as isize;
+            (&self.f[start as usize..][..n], T::from_f64(l.add).to_f64())
+        };
+        let (r0, a0) = run(0);
+        let (r1, a1) = run(1);
+        let (r2, a2) = run(2);
+        let (r3, a3) = run(3);
+        let (r4, a4) = run(4);
+        let (r5, a5) = run(5);
+        let (r6, a6) = run(6);
+        let (r7, a7) = run(7);
+        let (r8, a8) = run(8);
+        let c = self.grid.cell(lo, y);
+        let fx = &self.force.fx[c..c + n];
+        let fy = &self.force.fy[c..c + n];
+        let memo = &mut self.vel_memo[c..c + n];
+        let [bx, by] = self.cfg.lat_body_force;
+        let stamp = self.steps;
+        for i in 0..n {
+            // pre_collision, moments, total_force and macroscopic, written out.
+            let h = [
+                r0[i].to_f64() + a0,
+                r1[i].to_f64() + a1,
+                r2[i].to_f64() + a2,
+                r3[i].to_f64() + a3,
+                r4[i].to_f64() + a4,
+                r5[i].to_f64() + a5,
+                r6[i].to_f64() + a6,
+                r7[i].to_f64() + a7,
+                r8[i].to_f64() + a8,
+            ];
+            let (drho, jx, jy) = moments(&h);
+            let (fxi, fyi) = (fx[i].to_f64() + bx, fy[i].to_f64() + by);
+            let rho = 1.0 + drho;
+            memo[i] = (stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
+        }
     }
 
     /// Post-collision populations (shifted), indexed by `Grid::idx` (for checkpoints and tests).

@@ -48,6 +48,17 @@ pub struct SuspensionConfig {
     pub repulsion: Repulsion,
 }
 
+/// ⌊x⌋ for |x| < 2⁶³ without libm (no rounding instruction in a portable x86-64 build).
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t - 1
+    } else {
+        t
+    }
+}
+
 /// Fluid plus vesicles.
 pub struct Suspension<T: Real> {
     fluid: Fluid<T>,
@@ -164,6 +175,14 @@ impl<T: Real> Suspension<T> {
                 if reference {
                     interpolate(m, kernel, &grid, &boundary, |x, y| fluid.velocity_memo(x, y));
                 } else {
+                    // Every kernel's stencil of a node at X spans ⌊X⌋ − 1 … ⌊X⌋ + 2 (ibm::kernel).
+                    let b = m.bounds();
+                    fluid.prefill_velocity(
+                        floor_i64(b[0]) - 1,
+                        floor_i64(b[1]) + 2,
+                        floor_i64(b[2]) - 1,
+                        floor_i64(b[3]) + 2,
+                    );
                     interpolate_kept(m, mine, |x, y| fluid.velocity_memo(x, y));
                 }
                 for (p, v) in m.pos.iter_mut().zip(&m.vel) {

@@ -241,9 +241,9 @@ fn lagged_velocity_regression_linear2_kernel_stays_stable() {
     assert!(u < 2e-3, "max |u| = {u:e}");
 }
 
-/// Eight vesicles pressed together in a 48 × 40 channel at Λ = 5 with repulsion between them
-/// and from the walls, two of them across the periodic seam.
-fn crowded_channel() -> Suspension<f64> {
+/// Eight vesicles pressed together in a 48 × 40 channel (or periodic box) at Λ = 5 with
+/// repulsion between them and from the walls, two of them across the periodic seam.
+fn crowded<T: vesicle_lbm::precision::Real>(periodic: bool) -> Suspension<T> {
     let (r0, tau_out) = (5.0, 1.0);
     let nu = (tau_out - 0.5) / 3.0;
     let gamma = 0.5 * nu / (r0 * r0);
@@ -251,7 +251,7 @@ fn crowded_channel() -> Suspension<f64> {
         fluid: FluidConfig {
             nx: 48,
             ny: 40,
-            boundary: Boundary::Channel { lat_u_wall: gamma * 40.0 },
+            boundary: if periodic { Boundary::PeriodicBox } else { Boundary::Channel { lat_u_wall: gamma * 40.0 } },
             collision: TRT,
             tau_out,
             tau_in: 0.5 + 5.0 * (tau_out - 0.5),
@@ -267,29 +267,41 @@ fn crowded_channel() -> Suspension<f64> {
     let ms = centres
         .iter()
         .enumerate()
-        .map(|(k, c)| Membrane::from_nodes(ellipse_nodes(r0, 0.8, 1.0, *c, (20.0 * k as f64).to_radians())))
+        // In the periodic box the lowest row of vesicles also straddles the y seam.
+        .map(|(k, c)| {
+            let c = if periodic { [c[0], c[1] - 7.0] } else { *c };
+            Membrane::from_nodes(ellipse_nodes(r0, 0.8, 1.0, c, (20.0 * k as f64).to_radians()))
+        })
         .collect();
     Suspension::new(cfg, ms, FluidInit::Shear).unwrap()
 }
 
 #[test]
 fn the_coupled_step_equals_its_reference_path_bit_for_bit() {
-    // `step` culls the repulsion's node pairs and keeps the spreading stencils for the
-    // interpolation; `step_reference` does neither. 400 steps: the repulsion is active from the
-    // start (centres 11.5 apart for axes of about 2 × 6.1) and the vesicles move by a node gap.
-    let (mut fast, mut slow) = (crowded_channel(), crowded_channel());
+    // `step` culls the repulsion's node pairs, keeps the spreading stencils for the
+    // interpolation and prefills the velocities of each vesicle's box row by row;
+    // `step_reference` does none of that. 400 steps: the repulsion is active from the start
+    // (centres 11.5 apart for axes of about 2 × 6.1) and the vesicles move by a node gap.
+    // Channel and periodic box (rows wrap), f64 and f32.
+    same_as_reference::<f64>(false);
+    same_as_reference::<f64>(true);
+    same_as_reference::<f32>(false);
+}
+
+fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool) {
+    let (mut fast, mut slow) = (crowded::<T>(periodic), crowded::<T>(periodic));
     for _ in 0..400 {
         let (a, b) = (fast.step(), slow.step_reference());
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
     }
-    let bits = |s: &Suspension<f64>| -> Vec<u64> {
-        let mut v: Vec<u64> = s.fluid().populations().iter().map(|x| x.to_bits()).collect();
+    let bits = |s: &Suspension<T>| -> Vec<u64> {
+        let mut v: Vec<u64> = s.fluid().populations().iter().map(|x| x.to_f64().to_bits()).collect();
         for m in s.membranes() {
             v.extend(m.pos.iter().flat_map(|p| [p[0].to_bits(), p[1].to_bits()]));
         }
         v
     };
-    assert!(bits(&fast) == bits(&slow), "the fast step left its reference path");
+    assert!(bits(&fast) == bits(&slow), "the fast step left its reference path (periodic: {periodic})");
     // And the repulsion did act: some nodes are closer than the cut-off to another vesicle.
     let ms = fast.membranes();
     let close = ms.iter().enumerate().any(|(i, a)| {
