@@ -59,12 +59,21 @@ fn stability(a: &StabilityArgs) -> anyhow::Result<()> {
         // Cheap cases first (rejections cost nothing), so a long map fills in quickly.
         cases.sort_by(|x, y| estimated_cost(x).total_cmp(&estimated_cost(y)));
         let work: f64 = cases.iter().map(estimated_cost).sum();
-        // 100 MLUPS: the coupled step at R0 = 10 on one core of the reference machine.
+        // The rate measured on the cases already run (weighted updates per CPU second), else
+        // 100 M/s: the coupled step at R0 = 10 on one core of the reference machine.
+        let ran: Vec<&Record> = done.iter().filter(|r| !matches!(r.verdict, Verdict::Rejected { .. })).collect();
+        let (ran_work, ran_seconds) =
+            ran.iter().fold((0.0, 0.0), |(w, t), r| (w + estimated_cost(&r.case), t + r.seconds));
+        let (rate, basis) = if ran_seconds > 60.0 {
+            (ran_work / ran_seconds, format!("the rate of the {} cases already run", ran.len()))
+        } else {
+            (1e8, "100 MLUPS".to_string())
+        };
         eprintln!(
-            "{} cases already in the state file, {} to run: about {:.1} CPU h at 100 MLUPS",
+            "{} cases already in the state file, {} to run: about {:.1} CPU h at {basis}",
             done.len(),
             cases.len(),
-            work / 1e8 / 3600.0
+            work / rate / 3600.0
         );
         let mut state = match &a.state {
             Some(p) => Some(
