@@ -19,6 +19,10 @@ pub const MACH_REJECT: f64 = 0.3;
 /// Above this Mach number a run carries a warning.
 pub const MACH_WARN: f64 = 0.1;
 
+/// τ_in below which a run with vesicles carries a warning (docs/stability.md: linear2 became
+/// non-finite at τ_in = 0.501 in 7 of 12 cases; every case at τ_in ≥ 0.51 held).
+pub const TAU_IN_WARN: f64 = 0.51;
+
 /// Largest bending modulus κ and spring constant κ_P that were stable for each kernel in the
 /// measured map (docs/stability.md §1: stable in every row of that kernel).
 pub fn stiffness_limits(kernel: DeltaKernel) -> (f64, f64) {
@@ -498,6 +502,21 @@ impl Params {
                 self.kernel.name()
             ));
         }
+        if d.n_vesicles > 0 && d.tau_in < TAU_IN_WARN {
+            // The stability map (docs/stability.md): at τ_in = 0.501 (Λ = 0.1, τ_out = 0.51)
+            // 7 of 12 linear2 cases ended non-finite; peskin4 held there, and τ_in ≥ 0.51
+            // held for both kernels.
+            let evidence = if self.kernel == DeltaKernel::Linear2 {
+                "7 of 12 such linear2 cases in the stability map ended non-finite"
+            } else {
+                "the stability map has few cases there (docs/stability.md)"
+            };
+            w.push(format!(
+                "tau_in = 0.5 + lambda·(tau_out − 0.5) = {:.4} < {TAU_IN_WARN}: the inside fluid is nearly inviscid \
+                 in lattice units and the run may become unstable ({evidence}); raise tau_out or lambda",
+                d.tau_in
+            ));
+        }
         if self.kernel == DeltaKernel::Cosine4 {
             w.push("kernel cosine4 violates the first-moment condition by ~2 %".into());
         }
@@ -536,6 +555,22 @@ mod tests {
             let q = Params { phi: Some(phi / 100.0), ..Params::default() };
             assert_eq!(q.derive().unwrap().n_vesicles, n as usize);
         }
+    }
+
+    #[test]
+    fn a_nearly_inviscid_inside_carries_the_stability_maps_warning() {
+        // τ_in = ½ + Λ(τ_out − ½): Λ = 0.1 at τ_out = 0.51 gives 0.501, below TAU_IN_WARN.
+        let at = |lambda: f64, kernel: DeltaKernel| {
+            let p = Params { lambda, tau_out: 0.51, r0: 10.0, re: 0.05, kernel, kappa_p: 1.0, ..Params::default() };
+            let d = p.derive().unwrap();
+            p.warnings(&d).into_iter().filter(|w| w.contains("tau_in")).collect::<Vec<_>>()
+        };
+        let w = at(0.1, DeltaKernel::Linear2);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].contains("0.5010") && w[0].contains("7 of 12"), "{}", w[0]);
+        assert_eq!(at(0.1, DeltaKernel::Peskin4).len(), 1);
+        // τ_in = 0.51 (Λ = 1) held for every kernel in the map: no warning.
+        assert!(at(1.0, DeltaKernel::Linear2).is_empty());
     }
 
     #[test]
