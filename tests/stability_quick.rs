@@ -7,14 +7,19 @@
 //! - every other case completes (measured: no corner of this set goes unstable once it passes
 //!   the checks; a regression here means a check is too loose or the numerics got worse), ran
 //!   the capped number of steps, and kept its invariants: finite η* > 1 (vesicles thicken the
-//!   fluid), area drift below the 5 % guard, Mach below the 0.5 guard.
+//!   fluid), area drift below the 5 % guard, Mach below the 0.5 guard;
+//! - except the one case the full map found to blow up, linear2 at τ_in = 0.501 (below
+//!   `TAU_IN_WARN`, so it carries the warning): it must end `unstable` with a named guard before
+//!   the cap, which pins the path from a blow-up to a reported reason. Should it ever complete,
+//!   the map and the warning need revisiting.
 use rheosweep::bench::stability::{quick_grid, run, Verdict, STEP_CAP, STRAIN_CAP};
+use vesicle_lbm::params::TAU_IN_WARN;
 use vesicle_lbm::DeltaKernel;
 
 #[test]
 fn every_quick_case_is_rejected_for_its_reason_or_completes_with_its_invariants() {
     let cases = quick_grid();
-    assert_eq!(cases.len(), 20);
+    assert_eq!(cases.len(), 21);
     let verdicts: Vec<Verdict> = std::thread::scope(|s| {
         let half = cases.len() / 2;
         let (a, b) = cases.split_at(half);
@@ -25,7 +30,7 @@ fn every_quick_case_is_rejected_for_its_reason_or_completes_with_its_invariants(
         v
     });
     let (r0, ly) = (10.0f64, 100.0f64);
-    let mut completed = 0;
+    let (mut completed, mut unstable) = (0, 0);
     for (c, v) in cases.iter().zip(&verdicts) {
         let nu = (c.tau_out - 0.5) / 3.0;
         let mach = 3f64.sqrt() * c.re * nu * ly / (r0 * r0);
@@ -55,8 +60,26 @@ fn every_quick_case_is_rejected_for_its_reason_or_completes_with_its_invariants(
                 assert!(*max_mach < 0.5, "{c:?}: Ma {max_mach}");
                 completed += 1;
             }
-            Verdict::Unstable { reason, step } => panic!("{c:?} went unstable ({reason} at step {step})"),
+            Verdict::Unstable { reason, step } => {
+                let tau_in = 0.5 + c.lambda * (c.tau_out - 0.5);
+                assert!(
+                    c.kernel == DeltaKernel::Linear2 && tau_in < TAU_IN_WARN,
+                    "{c:?} went unstable ({reason} at step {step})"
+                );
+                let gamma = c.re * nu / (r0 * r0);
+                assert!(
+                    *step > 0 && (*step as f64) < STRAIN_CAP / gamma,
+                    "{c:?}: unstable at step {step}, past the cap"
+                );
+                assert!(
+                    ["non_finite", "mach", "area_drift", "perimeter_drift", "membranes_crossed", "wall_crossed"]
+                        .contains(&reason.as_str()),
+                    "{c:?}: reason {reason}"
+                );
+                unstable += 1;
+            }
         }
     }
     assert!(completed >= 10, "the set must exercise running cases, not only rejections");
+    assert_eq!(unstable, 1, "the known blow-up must be reported as unstable");
 }

@@ -167,6 +167,9 @@ pub fn quick_grid() -> Vec<StabilityCase> {
         c(100.0, 1000.0, 5.0, 0.6, 0.025, L2),
         c(1.0, 10.0, 5.0, 0.6, 0.15, L2),
         c(50.0, 100.0, 5.0, 0.6, 0.30, L2),
+        // Known to blow up (the full map: linear2 at τ_in = ½ + Λ(τ_out − ½) = 0.501): must end
+        // `unstable` with a named guard, not NaN or a hang.
+        c(0.1, 0.5, 0.5, 0.51, 0.025, L2),
         // Rejected before running: κ above linear2's limit; Mach above 0.3 (three ways).
         c(20.0, 0.05, 5.0, 0.6, 0.025, L2),
         c(1.0, 10.0, 5.0, 2.0, 0.15, P4),

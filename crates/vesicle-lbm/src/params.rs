@@ -19,8 +19,8 @@ pub const MACH_REJECT: f64 = 0.3;
 /// Above this Mach number a run carries a warning.
 pub const MACH_WARN: f64 = 0.1;
 
-/// τ_in below which a run with vesicles carries a warning (docs/stability.md: linear2 became
-/// non-finite at τ_in = 0.501 in 7 of 12 cases; every case at τ_in ≥ 0.51 held).
+/// τ_in below which a run with vesicles carries a warning (docs/stability.md: at τ_in = 0.501
+/// most linear2 cases blew up; every case at τ_in ≥ 0.51 held).
 pub const TAU_IN_WARN: f64 = 0.51;
 
 /// Largest bending modulus κ and spring constant κ_P that were stable for each kernel in the
@@ -504,10 +504,10 @@ impl Params {
         }
         if d.n_vesicles > 0 && d.tau_in < TAU_IN_WARN {
             // The stability map (docs/stability.md): at τ_in = 0.501 (Λ = 0.1, τ_out = 0.51)
-            // 7 of 12 linear2 cases ended non-finite; peskin4 held there, and τ_in ≥ 0.51
-            // held for both kernels.
+            // most linear2 cases blew up; peskin4 held there so far, and τ_in ≥ 0.51 held for
+            // both kernels.
             let evidence = if self.kernel == DeltaKernel::Linear2 {
-                "7 of 12 such linear2 cases in the stability map ended non-finite"
+                "most linear2 cases at tau_in = 0.501 in the stability map blew up"
             } else {
                 "the stability map has few cases there (docs/stability.md)"
             };
@@ -567,7 +567,7 @@ mod tests {
         };
         let w = at(0.1, DeltaKernel::Linear2);
         assert_eq!(w.len(), 1, "{w:?}");
-        assert!(w[0].contains("0.5010") && w[0].contains("7 of 12"), "{}", w[0]);
+        assert!(w[0].contains("0.5010") && w[0].contains("most linear2 cases"), "{}", w[0]);
         assert_eq!(at(0.1, DeltaKernel::Peskin4).len(), 1);
         // τ_in = 0.51 (Λ = 1) held for every kernel in the map: no warning.
         assert!(at(1.0, DeltaKernel::Linear2).is_empty());
