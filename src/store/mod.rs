@@ -460,6 +460,14 @@ impl Store {
                 .bind(&now)
                 .execute(&mut *tx)
                 .await?;
+                // The job's reported step never lags its checkpoint: a checkpoint written after
+                // the last heartbeat, then a crash, would otherwise show a resumed job behind
+                // the step it resumed from until its first heartbeat.
+                sqlx::query("UPDATE jobs SET step = $1 WHERE id = $2 AND step < $1")
+                    .bind(step as i64)
+                    .bind(id)
+                    .execute(&mut *tx)
+                    .await?;
                 tx.commit().await?;
             }
             owned
