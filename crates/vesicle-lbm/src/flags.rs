@@ -9,6 +9,7 @@
 //! toggle parity. Cost O(edges + crossings · log crossings) per vesicle.
 use crate::field::Grid;
 use crate::membrane::Membrane;
+use crate::rounding::ceil_i64;
 
 /// Reusable state of the fill: the crossing buffer and the rows flagged last time (so clearing
 /// touches only those rows).
@@ -17,18 +18,6 @@ pub struct FlagFiller {
     /// (row, x) of every crossing of one polygon.
     crossings: Vec<(usize, f64)>,
     rows: Option<(usize, usize)>,
-}
-
-/// ⌈x⌉ for |x| < 2⁶³ without libm (a portable x86-64 build has no rounding instruction, and
-/// `ceil` was a call per crossing).
-#[inline]
-fn ceil_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) < x {
-        t + 1
-    } else {
-        t
-    }
 }
 
 impl FlagFiller {

@@ -32,6 +32,7 @@ pub mod observables;
 pub mod params;
 pub mod placement;
 pub mod precision;
+pub mod rounding;
 pub mod simd;
 pub mod simulation;
 pub mod suspension;

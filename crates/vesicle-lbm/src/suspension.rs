@@ -22,6 +22,7 @@ use crate::ibm::{DeltaKernel, Stencil};
 use crate::membrane::repulsion::{self, Domain, Repulsion};
 use crate::membrane::{Mechanics, Membrane};
 use crate::precision::Real;
+use crate::rounding::floor_i64;
 use serde::{Deserialize, Serialize};
 
 /// The initial fluid state.
@@ -46,17 +47,6 @@ pub struct SuspensionConfig {
     pub mechanics: Mechanics,
     /// Repulsion between vesicles and from walls.
     pub repulsion: Repulsion,
-}
-
-/// ⌊x⌋ for |x| < 2⁶³ without libm (no rounding instruction in a portable x86-64 build).
-#[inline]
-fn floor_i64(x: f64) -> i64 {
-    let t = x as i64;
-    if (t as f64) > x {
-        t - 1
-    } else {
-        t
-    }
 }
 
 /// Fluid plus vesicles.
