@@ -17,18 +17,18 @@ impl Collide for Bgk {
     #[inline(always)]
     fn collide<T: Real, const FORCED: bool>(h: &mut [T; Q], fx: T, fy: T, r: &Rates<T>) -> (T, T) {
         // Pair form, as in `trt`: h_i^eq = e⁺ + e⁻ and h_ī^eq = e⁺ − e⁻ with
-        // e⁺ = w (b + 4.5ρ (c·u)²), e⁻ = 3wρ c·u, b = δρ − 1.5ρu², and likewise S_i = S⁺ ± S⁻.
-        let PairNode { ux, uy, uf, axis, diag, .. } = pair_node::<T, FORCED>(h, fx, fy, r);
+        // e⁺ = w (b + 4.5ρ (c·u)²), e⁻ = 3w c·J (J = ρu, `odd_equilibria`), b = δρ − 1.5ρu², and likewise S_i = S⁺ ± S⁻.
+        let PairNode { em, ux, uy, uf, axis, diag, .. } = pair_node::<T, FORCED>(h, fx, fy, r);
         // One expansion per pair with a literal direction, not a loop: with a pack type the
         // loop body is large enough that LLVM kept the loop (and `c_dot`'s switch), 4× slower;
         // a closure was not inlined and lost the caller's target features.
         macro_rules! pair {
-            ($i:expr, $j:expr, $k:expr) => {{
+            ($i:expr, $j:expr, $k:expr, $m:expr) => {{
                 let (i, j): (usize, usize) = ($i, $j);
                 let k: WeightClass<T> = $k;
                 let cu = c_dot(i, ux, uy);
                 let ep = k.base + k.r45 * cu * cu;
-                let em = k.r3 * cu;
+                let em = $m;
                 let mut di = r.plus * ((ep + em) - h[i]);
                 let mut dj = r.plus * ((ep - em) - h[j]);
                 if FORCED {
@@ -41,10 +41,10 @@ impl Collide for Bgk {
                 h[j] += dj;
             }};
         }
-        pair!(1, 3, axis);
-        pair!(2, 4, axis);
-        pair!(5, 7, diag);
-        pair!(6, 8, diag);
+        pair!(1, 3, axis, em[0]);
+        pair!(2, 4, axis, em[1]);
+        pair!(5, 7, diag, em[2]);
+        pair!(6, 8, diag, em[3]);
         (ux, uy)
     }
 }

@@ -74,19 +74,20 @@ impl<T: Real> Rates<T> {
 }
 
 /// Equilibrium factors of one weight class (axis w = 1/9, diagonal w = 1/36) in the pair form:
-/// h^{eq+} = w·b + w·4.5ρ (c·u)², h^{eq−} = w·3ρ c·u.
+/// h^{eq+} = w·b + w·4.5ρ (c·u)². The odd parts are `PairNode::em`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct WeightClass<T> {
     pub w: T,
     pub base: T,
     pub r45: T,
-    pub r3: T,
 }
 
 /// What BGK and TRT share per node in the pair form: the pair sums and differences, the
 /// velocity, u·F, and the equilibrium factors per weight class (b = δρ − 1.5ρu² formed once).
 pub(crate) struct PairNode<T> {
     pub pm: equilibrium::PairMoments<T>,
+    /// Odd equilibria h^{eq−} = 3w c·J of the pairs (1,3), (2,4), (5,7), (6,8), J = ρu = j + F/2.
+    pub em: [T; 4],
     pub ux: T,
     pub uy: T,
     pub uf: T,
@@ -101,12 +102,12 @@ pub(crate) fn pair_node<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: 
     use crate::forcing::guo;
     use crate::lattice::d2q9::W;
     let pm = equilibrium::pair_moments(h);
-    let (rho, ux, uy) = guo::velocity::<T, FORCED>(pm.drho, pm.jx, pm.jy, fx, fy);
+    let (mx, my) = guo::momentum::<T, FORCED>(pm.jx, pm.jy, fx, fy);
+    let (rho, ux, uy) = guo::velocity(pm.drho, mx, my);
     let usq = ux * ux + uy * uy;
     let uf = if FORCED { ux * fx + uy * fy } else { T::ZERO };
     let base = pm.drho - T::from_f64(1.5) * rho * usq;
     let r45 = T::from_f64(4.5) * rho;
-    let r3 = T::from_f64(3.0) * rho;
     let w0 = T::from_f64(W[0]);
     let mut d0 = r.plus * (w0 * base - h[0]);
     if FORCED {
@@ -115,11 +116,12 @@ pub(crate) fn pair_node<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: 
     h[0] += d0;
     PairNode {
         pm,
+        em: odd_equilibria(mx, my),
         ux,
         uy,
         uf,
-        axis: WeightClass::new(T::from_f64(W[1]), base, r45, r3),
-        diag: WeightClass::new(T::from_f64(W[5]), base, r45, r3),
+        axis: WeightClass::new(T::from_f64(W[1]), base, r45),
+        diag: WeightClass::new(T::from_f64(W[5]), base, r45),
     }
 }
 
@@ -127,9 +129,33 @@ impl<T: Real> WeightClass<T> {
     // A function, not a closure: closures in the hot loop were not inlined and lost the
     // caller's target features (kernel.rs).
     #[inline(always)]
-    fn new(w: T, base: T, r45: T, r3: T) -> Self {
-        WeightClass { w, base: w * base, r45: w * r45, r3: w * r3 }
+    fn new(w: T, base: T, r45: T) -> Self {
+        WeightClass { w, base: w * base, r45: w * r45 }
     }
+}
+
+/// The odd equilibria h^{eq−}_i = 3w_i c_i·J of the pairs (1,3), (2,4), (5,7), (6,8), formed so
+/// that their momentum Σ_i c_i h^{eq}_i is J without a systematic rounding error.
+///
+/// Two biases are avoided, both found in f32 (vesicle-lbm 0.3.0 and earlier; CHANGELOG 0.4.0):
+/// - J itself, not 3wρ (c·u) with u = J·fl(1/ρ): ρ·fl(1/ρ) misses 1 by up to ε ≈ 6e-8, the same
+///   way over a region of similar ρ;
+/// - factors a ≈ 1/3 (axis) and d ≈ 1/12 (diagonal) with 2a + 4d = 1 exactly in the storage
+///   type: with the rounded weights, 2·fl(1/3) + 4·fl(1/12) = 3·fl(1/3) = 1 + 3e-8 in f32.
+///   a = fl(1/3) and d = (1 − 2a)/4, which is representable (its significand is a's minus one
+///   unit, for f32 and f64 alike).
+///
+/// Each scaled every collision's momentum by 1 + O(ε). Over the H²/ν steps of the channel that
+/// acted like a body force ∝ u and moved η* by 5e-4 at R0 = 20, i.e. η by 1.8 %. What is left
+/// is the rounding of the products, biased by about ε/30 for a constant factor
+/// (docs/performance.md, "f32 momentum bias"; test `f32_collisions_keep_the_momentum_of_a_shear_wave`).
+#[inline(always)]
+pub(crate) fn odd_equilibria<T: Real>(mx: T, my: T) -> [T; 4] {
+    let a = T::round_f64(1.0 / 3.0);
+    let axis = T::from_f64(a);
+    let diag = T::from_f64((1.0 - 2.0 * a) / 4.0);
+    // c_5 = (1, 1), c_6 = (−1, 1).
+    [axis * mx, axis * my, diag * (mx + my), diag * (my - mx)]
 }
 
 /// A collision operator acting on one node.

@@ -5,17 +5,23 @@
 //! into its even part S⁺ = w(9(c·u)(c·F) − 3u·F) and odd part S⁻ = 3w c·F for TRT.
 use crate::precision::Real;
 
-/// (ρ, u_x, u_y) from the shifted moments (δρ, j) and the force F: u = (j + F/2)/ρ.
+/// The momentum J = ρu = j + F/2 of the half-force velocity, from the shifted moment j.
 #[inline(always)]
-pub fn velocity<T: Real, const FORCED: bool>(drho: T, jx: T, jy: T, fx: T, fy: T) -> (T, T, T) {
-    let rho = T::from_f64(1.0) + drho;
-    let inv = T::from_f64(1.0) / rho;
+pub fn momentum<T: Real, const FORCED: bool>(jx: T, jy: T, fx: T, fy: T) -> (T, T) {
     if FORCED {
         let half = T::from_f64(0.5);
-        (rho, (jx + half * fx) * inv, (jy + half * fy) * inv)
+        (jx + half * fx, jy + half * fy)
     } else {
-        (rho, jx * inv, jy * inv)
+        (jx, jy)
     }
+}
+
+/// (ρ, u_x, u_y) from δρ and the momentum J of [`momentum`]: u = J/ρ.
+#[inline(always)]
+pub fn velocity<T: Real>(drho: T, jx: T, jy: T) -> (T, T, T) {
+    let rho = T::from_f64(1.0) + drho;
+    let inv = T::from_f64(1.0) / rho;
+    (rho, jx * inv, jy * inv)
 }
 
 /// Source of the rest direction, S_0 = −3 w_0 u·F.
