@@ -142,12 +142,12 @@ impl<T: Real> WeightClass<T> {
 ///   way over a region of similar ρ;
 /// - factors a ≈ 1/3 (axis) and d ≈ 1/12 (diagonal) with 2a + 4d = 1 exactly in the storage
 ///   type: with the rounded weights, 2·fl(1/3) + 4·fl(1/12) = 3·fl(1/3) = 1 + 3e-8 in f32.
-///   a = fl(1/3) and d = (1 − 2a)/4, which is representable (its significand is a's minus one
-///   unit, for f32 and f64 alike).
+///   a = fl(1/3) and d = (1 − 2a)/4, which is representable (its significand differs from a's
+///   by one unit, in f32 and in f64; test `odd_factors_sum_to_one_exactly`).
 ///
 /// Each scaled every collision's momentum by 1 + O(ε). Over the H²/ν steps of the channel that
 /// acted like a body force ∝ u and moved η* by 5e-4 at R0 = 20, i.e. η by 1.8 %. What is left
-/// is the rounding of the products, biased by about ε/30 for a constant factor
+/// is the rounding of the products by fixed factors, biased by at most 0.05 ε per step
 /// (docs/performance.md, "f32 momentum bias"; test `f32_collisions_keep_the_momentum_of_a_shear_wave`).
 #[inline(always)]
 pub(crate) fn odd_equilibria<T: Real>(mx: T, my: T) -> [T; 4] {
@@ -190,6 +190,20 @@ mod tests {
         let jx = (0..Q).map(|q| h[q] * CX[q] as f64).sum::<f64>();
         let jy = (0..Q).map(|q| h[q] * CY[q] as f64).sum::<f64>();
         (m, jx, jy)
+    }
+
+    #[test]
+    fn odd_factors_sum_to_one_exactly() {
+        // Σ_i c_ix h^{eq−}_i = 2a J_x + 4d J_x: the factors must give 2a + 4d = 1 in the storage
+        // type, and d = (1 − 2a)/4 must be exact (no rounding on conversion).
+        fn check<T: Real>() {
+            let a = T::round_f64(1.0 / 3.0);
+            let d = (1.0 - 2.0 * a) / 4.0;
+            assert_eq!(T::round_f64(d), d, "{}: d not representable", T::NAME);
+            assert_eq!(2.0 * a + 4.0 * d, 1.0, "{}", T::NAME);
+        }
+        check::<f64>();
+        check::<f32>();
     }
 
     #[test]
