@@ -20,8 +20,13 @@ pub const MACH_REJECT: f64 = 0.3;
 pub const MACH_WARN: f64 = 0.1;
 
 /// τ_in below which a run with vesicles carries a warning (docs/stability.md: at τ_in = 0.501
-/// most linear2 cases blew up; every case at τ_in ≥ 0.51 held).
+/// most linear2 cases blew up; at τ_in = 0.51 one of 75 linear2 cases did).
 pub const TAU_IN_WARN: f64 = 0.51;
+
+/// τ_out below which a run with vesicles carries a warning (docs/stability.md: at τ_out = 0.51
+/// the local Mach number in the jets between vesicles reached 0.26 at φ = 15 %, 100× its median,
+/// and all 29 unstable cases of the map ran there; at τ_out = 0.6 it stayed at the wall value).
+pub const TAU_OUT_WARN: f64 = 0.6;
 
 /// Largest bending modulus κ and spring constant κ_P that were stable for each kernel in the
 /// measured map (docs/stability.md §1: stable in every row of that kernel).
@@ -502,10 +507,19 @@ impl Params {
                 self.kernel.name()
             ));
         }
+        if d.n_vesicles > 0 && self.tau_out < TAU_OUT_WARN {
+            w.push(format!(
+                "tau_out = {} < {TAU_OUT_WARN}: the outside fluid is nearly inviscid in lattice units; in the \
+                 stability map at tau_out = 0.51 the local Mach number between vesicles reached 0.26 \
+                 (the wall value was at most 0.03) and every unstable case ran there (docs/stability.md); \
+                 raise tau_out (lower re or raise r0 to keep Mach small)",
+                self.tau_out
+            ));
+        }
         if d.n_vesicles > 0 && d.tau_in < TAU_IN_WARN {
             // The stability map (docs/stability.md): at τ_in = 0.501 (Λ = 0.1, τ_out = 0.51)
-            // most linear2 cases blew up; peskin4 held there so far, and τ_in ≥ 0.51 held for
-            // both kernels.
+            // most linear2 cases blew up; peskin4 held there, and at τ_in = 0.51 one linear2
+            // case of 75 blew up (covered by the τ_out warning).
             let evidence = if self.kernel == DeltaKernel::Linear2 {
                 "most linear2 cases at tau_in = 0.501 in the stability map blew up"
             } else {
@@ -569,8 +583,22 @@ mod tests {
         assert_eq!(w.len(), 1, "{w:?}");
         assert!(w[0].contains("0.5010") && w[0].contains("most linear2 cases"), "{}", w[0]);
         assert_eq!(at(0.1, DeltaKernel::Peskin4).len(), 1);
-        // τ_in = 0.51 (Λ = 1) held for every kernel in the map: no warning.
+        // τ_in = 0.51 (Λ = 1): no τ_in warning (the τ_out warning covers that case).
         assert!(at(1.0, DeltaKernel::Linear2).is_empty());
+    }
+
+    #[test]
+    fn a_nearly_inviscid_outside_carries_the_stability_maps_warning() {
+        let at = |tau_out: f64, n_vesicles: Option<u32>| {
+            let p = Params { tau_out, r0: 10.0, re: 0.05, n_vesicles, ..Params::default() };
+            let d = p.derive().unwrap();
+            p.warnings(&d).into_iter().filter(|w| w.contains("tau_out =")).count()
+        };
+        // The map: τ_out = 0.51 had local Mach spikes and all unstable cases; 0.6 had neither.
+        assert_eq!(at(0.51, None), 1);
+        assert_eq!(at(0.6, None), 0);
+        // A fluid without vesicles has no jets between them.
+        assert_eq!(at(0.51, Some(0)), 0);
     }
 
     #[test]
