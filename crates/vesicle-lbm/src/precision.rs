@@ -32,8 +32,6 @@ pub trait Real:
     fn from_f64(v: f64) -> Self;
     /// Converts (exactly) to f64.
     fn to_f64(self) -> f64;
-    /// `v` rounded to this type's precision, as f64 (for constants derived from rounded ones).
-    fn round_f64(v: f64) -> f64;
     /// Whether the value is finite.
     fn is_finite(self) -> bool;
 }
@@ -41,10 +39,6 @@ pub trait Real:
 impl Real for f64 {
     const NAME: &'static str = "f64";
     const ZERO: Self = 0.0;
-    #[inline(always)]
-    fn round_f64(v: f64) -> f64 {
-        v
-    }
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v
@@ -62,10 +56,6 @@ impl Real for f64 {
 impl Real for f32 {
     const NAME: &'static str = "f32";
     const ZERO: Self = 0.0;
-    #[inline(always)]
-    fn round_f64(v: f64) -> f64 {
-        v as f32 as f64
-    }
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
         v as f32

@@ -151,8 +151,8 @@ impl<T: Real> WeightClass<T> {
 /// (docs/performance.md, "f32 momentum bias"; test `f32_collisions_keep_the_momentum_of_a_shear_wave`).
 #[inline(always)]
 pub(crate) fn odd_equilibria<T: Real>(mx: T, my: T) -> [T; 4] {
-    let a = T::round_f64(1.0 / 3.0);
-    let axis = T::from_f64(a);
+    let axis = T::from_f64(1.0 / 3.0);
+    let a = axis.to_f64();
     let diag = T::from_f64((1.0 - 2.0 * a) / 4.0);
     // c_5 = (1, 1), c_6 = (−1, 1).
     [axis * mx, axis * my, diag * (mx + my), diag * (my - mx)]
@@ -197,9 +197,9 @@ mod tests {
         // Σ_i c_ix h^{eq−}_i = 2a J_x + 4d J_x: the factors must give 2a + 4d = 1 in the storage
         // type, and d = (1 − 2a)/4 must be exact (no rounding on conversion).
         fn check<T: Real>() {
-            let a = T::round_f64(1.0 / 3.0);
+            let a = T::from_f64(1.0 / 3.0).to_f64();
             let d = (1.0 - 2.0 * a) / 4.0;
-            assert_eq!(T::round_f64(d), d, "{}: d not representable", T::NAME);
+            assert_eq!(T::from_f64(d).to_f64(), d, "{}: d not representable", T::NAME);
             assert_eq!(2.0 * a + 4.0 * d, 1.0, "{}", T::NAME);
         }
         check::<f64>();

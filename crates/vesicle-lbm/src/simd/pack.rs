@@ -131,11 +131,9 @@ impl<T: Real, const N: usize> Real for Pack<T, N> {
     fn from_f64(v: f64) -> Self {
         Pack::splat(T::from_f64(v))
     }
+    /// The first lane (diagnostics, and constants derived from a splat; the kernel never
+    /// reduces a pack).
     #[inline(always)]
-    fn round_f64(v: f64) -> f64 {
-        T::round_f64(v)
-    }
-    /// The first lane (diagnostics only; the kernel never reduces a pack).
     fn to_f64(self) -> f64 {
         self.0[0].to_f64()
     }
