@@ -178,6 +178,30 @@ fn a_late_finish_from_an_expired_lease_is_rejected() {
     });
 }
 
+/// The last sample of a run reports the full fraction before the result is written; the sweep
+/// must not read as done (progress 1) until the job has ended. CI caught a client seeing
+/// progress 1.0 with a job still running.
+#[test]
+fn a_sweep_reaches_progress_one_only_when_every_job_has_ended() {
+    let dir = tempfile::tempdir().unwrap();
+    let url = fresh_database(dir.path(), "progress");
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+    rt.block_on(async {
+        let store = rheosweep::store::Store::open(&url).await.unwrap();
+        let limits = rheosweep::sweep::Limits { max_jobs_per_sweep: 10, max_cells: 1_000_000 };
+        let spec = rheosweep::sweep::parse_spec(&json!({"base": tiny_base(1.0)}), &limits).unwrap();
+        let points = rheosweep::sweep::expand(&spec, &limits).unwrap();
+        let sweep = store.submit(&spec, &points).await.unwrap();
+        let a = store.claim("host:1:a:w0", 60_000).await.unwrap().unwrap();
+        assert!(store.heartbeat(&a.id, "host:1:a:w0", 60_000, 1.0, 100, 1.0, None).await.unwrap());
+        let p = store.progress(&sweep.id).await.unwrap();
+        assert!(p < 1.0, "a running job at its last sample: sweep progress {p}");
+        let out = vesicle_lbm::Simulation::new(serde_json::from_str(&a.params).unwrap()).unwrap().run(&mut ()).unwrap();
+        assert!(store.finish_success(&a.id, "host:1:a:w0", &out).await.unwrap());
+        assert_eq!(store.progress(&sweep.id).await.unwrap(), 1.0);
+    });
+}
+
 /// Counts runs per job while running the real simulation.
 struct Counting(Arc<std::sync::Mutex<std::collections::HashMap<String, usize>>>, Arc<AtomicUsize>);
 

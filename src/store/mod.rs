@@ -26,6 +26,9 @@ use std::str::FromStr;
 use std::time::Duration;
 use vesicle_lbm::Outcome;
 
+/// The highest progress a running job reports; 1 is reserved for jobs that have ended.
+const RUNNING_PROGRESS_MAX: f64 = 0.999;
+
 /// Errors of the store.
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
@@ -412,6 +415,10 @@ impl Store {
 
     /// Renews the lease and records progress. False when the caller no longer owns the running
     /// job (cancelled, or the lease was lost): it must stop.
+    ///
+    /// A running job's progress is held below 1: the last sample can report the full fraction
+    /// before the result is written, and a sweep at progress 1 must mean every job has ended
+    /// (clients wait on it).
     #[allow(clippy::too_many_arguments)]
     pub async fn heartbeat(
         &self,
@@ -428,7 +435,7 @@ impl Store {
             "UPDATE jobs SET lease_until = $1, progress = $2, step = $3, strain = $4, eta_so_far = $5 \
              WHERE id = $6 AND owner = $7 AND state = 'running'",
             now_ms() + lease_ms,
-            progress,
+            progress.min(RUNNING_PROGRESS_MAX),
             step as i64,
             strain,
             eta,
