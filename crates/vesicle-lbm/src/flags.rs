@@ -76,6 +76,11 @@ impl FlagFiller {
         self.rows = rows;
         count
     }
+
+    /// First and last row of the last refill's crossings (every flagged node lies in them).
+    pub fn rows(&self) -> Option<(usize, usize)> {
+        self.rows
+    }
 }
 
 /// Flags the nodes between the crossings of row `j` taken in pairs (x_a ≤ i < x_b: i from
@@ -164,6 +169,11 @@ mod tests {
                     let expect = (-3..=3)
                         .any(|s: i64| point_in_polygon([i as f64 + (s * grid.nx as i64) as f64, j as f64], &poly));
                     assert_eq!(inside[grid.cell(i, j)] != 0, expect, "trial {trial}: node ({i}, {j})");
+                    // The fluid runs the flagged kernel only on the rows the filler reports.
+                    if expect {
+                        let (lo, hi) = filler.rows().expect("a flagged node, so flagged rows");
+                        assert!((lo..=hi).contains(&j), "trial {trial}: row {j} outside {lo}..={hi}");
+                    }
                     tested += 1;
                 }
             }

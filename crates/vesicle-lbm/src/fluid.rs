@@ -114,7 +114,9 @@ pub struct Fluid<T: Real> {
     rates_out: Rates<T>,
     rates_in: Rates<T>,
     inside: Vec<u8>,
-    any_inside: bool,
+    /// First and last row holding any inside flag (None: no flag set). Rows outside this
+    /// range take the uniform-τ kernel even when the contrast is on.
+    inside_rows: Option<(usize, usize)>,
     force: ForceField<T>,
     /// Post-stream velocities computed on demand this step (`velocity_memo`), stamped with the
     /// step count they belong to.
@@ -168,7 +170,7 @@ impl<T: Real> Fluid<T> {
             rates_out: Rates::new(cfg.collision, cfg.tau_out),
             rates_in: Rates::new(cfg.collision, cfg.tau_in),
             inside: vec![0; grid.cells()],
-            any_inside: false,
+            inside_rows: None,
             force: ForceField::new(grid),
             vel_memo: vec![(u64::MAX, 0.0, 0.0); grid.cells()],
             row_momentum: vec![0.0; ny],
@@ -238,19 +240,25 @@ impl<T: Real> Fluid<T> {
         &self.inside
     }
 
-    /// Declares whether any flag is set (the filler counted them), without a scan.
-    pub(crate) fn set_any_inside(&mut self, any: bool) {
-        self.any_inside = any;
+    /// Declares the rows that may hold inside flags (the filler knows them), without a scan:
+    /// the first and last such row, None when no flag is set. A range wider than the flagged
+    /// rows is allowed (those rows take the flagged kernel, which gives the same bits).
+    pub(crate) fn set_inside_rows(&mut self, rows: Option<(usize, usize)>) {
+        debug_assert!(rows.is_none_or(|(lo, hi)| lo <= hi && hi < self.grid.ny));
+        self.inside_rows = rows;
     }
 
-    /// Recomputes whether the flagged (two-viscosity) path is needed.
+    /// Recomputes which rows need the flagged (two-viscosity) path.
     pub fn flags_changed(&mut self) {
-        self.any_inside = self.inside.iter().any(|&v| v != 0);
+        let nx = self.grid.nx;
+        let flagged = |y: &usize| self.inside[y * nx..(y + 1) * nx].iter().any(|&v| v != 0);
+        let lo = (0..self.grid.ny).find(flagged);
+        self.inside_rows = lo.map(|lo| (lo, (lo..self.grid.ny).rev().find(flagged).unwrap_or(lo)));
     }
 
     /// Whether the step runs the two-viscosity path (flags set and τ_in ≠ τ_out).
     pub fn contrast_active(&self) -> bool {
-        self.any_inside && self.cfg.tau_in != self.cfg.tau_out
+        self.inside_rows.is_some() && self.cfg.tau_in != self.cfg.tau_out
     }
 
     /// The half-force velocity of the current (streamed) populations at a node,
@@ -451,6 +459,7 @@ impl<T: Real> Fluid<T> {
         let (src, links, inside, force) = (&self.f, &self.links, &self.inside, &self.force);
         let (rates_out, rates_in) = (&self.rates_out, &self.rates_in);
         let path = self.path;
+        let (flag_lo, flag_hi) = self.inside_rows.unwrap_or((1, 0));
         let row = |y: usize, out: &mut [T]| -> f64 {
             let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
             let inp = RowInputs {
@@ -464,10 +473,23 @@ impl<T: Real> Fluid<T> {
                 rates_out,
                 rates_in,
             };
-            if has_body || force.active[y] {
-                dispatch::<T, C, true, CONTRAST>(path, &inp, out)
+            // Rows without a flag take the uniform-τ kernel: with no flag set the flagged one
+            // selects the outside rates everywhere, so the bits are the same, but the hoisted
+            // rates make it faster (the flagged kernel was 70 % of a one-vesicle step's time,
+            // run on every row).
+            // The reference path runs every row with the general kernel (forced, and flagged
+            // when the contrast is on), so that `tests/kernel_equivalence.rs` checks these
+            // per-row fast paths (DESIGN.md §6) too.
+            let (forced, flagged) = if path == KernelPath::Reference {
+                (true, CONTRAST)
             } else {
-                dispatch::<T, C, false, CONTRAST>(path, &inp, out)
+                (has_body || force.active[y], CONTRAST && (flag_lo..=flag_hi).contains(&y))
+            };
+            match (forced, flagged) {
+                (true, true) => dispatch::<T, C, true, true>(path, &inp, out),
+                (true, false) => dispatch::<T, C, true, false>(path, &inp, out),
+                (false, true) => dispatch::<T, C, false, true>(path, &inp, out),
+                (false, false) => dispatch::<T, C, false, false>(path, &inp, out),
             }
         };
         match &self.pool {

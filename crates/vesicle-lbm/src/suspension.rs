@@ -97,7 +97,7 @@ impl<T: Real> Suspension<T> {
         if self.contrast() {
             let grid = self.fluid.grid();
             let n = self.filler.refill(&self.membranes, &grid, self.fluid.inside_mut());
-            self.fluid.set_any_inside(n > 0);
+            self.fluid.set_inside_rows(if n > 0 { self.filler.rows() } else { None });
         }
     }
 
