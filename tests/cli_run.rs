@@ -147,3 +147,33 @@ fn presets_are_listed_and_runnable_by_name() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no preset"));
 }
+
+/// `bench coupled` prints the ratio of the coupled step to the bare kernel, taken block by
+/// block in one run. Only its contract is tested here (speed is measured in benchmarks): the
+/// keys, a positive ratio inside its own range, and the requested number of rounds.
+#[test]
+fn bench_coupled_prints_the_median_ratio_of_interleaved_blocks() {
+    let o = run(&[
+        "bench",
+        "coupled",
+        "--set",
+        "r0=6",
+        "--set",
+        "confinement=0.25",
+        "--set",
+        "strain_skip=0.1",
+        "--set",
+        "strain_end=4",
+        "--rounds",
+        "3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["rounds"], 3, "{v}");
+    let (r, lo, hi) =
+        (v["ratio"].as_f64().unwrap(), v["ratio_min"].as_f64().unwrap(), v["ratio_max"].as_f64().unwrap());
+    assert!(r > 0.0 && lo <= r && r <= hi, "{v}");
+    assert!(v["coupled_mlups"].as_f64().unwrap() > 0.0 && v["kernel_mlups"].as_f64().unwrap() > 0.0);
+    assert_eq!((v["lx"].as_u64(), v["ly"].as_u64()), (Some(48), Some(48)), "{v}");
+}

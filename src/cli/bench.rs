@@ -13,6 +13,10 @@ pub enum BenchCommand {
     /// One paper-size single-vesicle run (R0 = 20, the default window, 10⁶ steps): wall time
     /// and MLUPS. `--set key=value` changes parameters (e.g. stop=converged).
     Run(RunBenchArgs),
+    /// The coupled step (one vesicle at Λ = 8, R0 = 20: walls, forcing, flags, IBM) against the
+    /// fluid kernel of the same size, interleaved block by block in one run: the median ratio.
+    /// `--set key=value` changes parameters.
+    Coupled(CoupledArgs),
     /// Run time against error: one vesicle (Λ = 4, Ca = 10, Δ = 0.8, χ = 0.2) at several R0,
     /// fixed τ and fixed Mach, f64/f32, TRT/BGK. Resumable: finished cases and checkpoints
     /// live in --state; rerun the same command to continue.
@@ -344,6 +348,40 @@ fn run_bench(a: &RunBenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Arguments of `bench coupled`.
+#[derive(Args)]
+pub struct CoupledArgs {
+    /// Parameter overrides, as for `rheosweep run` (applied after lambda = 8).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Block pairs to time (one sample interval of the simulation each).
+    #[arg(long, default_value_t = 40)]
+    rounds: usize,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+fn coupled(a: &CoupledArgs) -> anyhow::Result<()> {
+    let mut map = serde_json::Map::new();
+    map.insert("lambda".into(), serde_json::json!(8.0));
+    for kv in &a.set {
+        crate::input::apply_set(&mut map, kv).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    let params = crate::input::params_from_map(&map, "")
+        .map_err(|e| anyhow::anyhow!("{}", e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))?;
+    let r = crate::bench::coupled::measure(params, a.rounds)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&r)?);
+    } else {
+        println!(
+            "{}×{} {} ({}), {} block pairs of {} steps: coupled {:.1} MLUPS, kernel {:.1} MLUPS, ratio {:.3} (median; {:.3}–{:.3})",
+            r.lx, r.ly, r.precision, r.simd, r.rounds, r.block_steps, r.coupled_mlups, r.kernel_mlups, r.ratio, r.ratio_min, r.ratio_max
+        );
+    }
+    Ok(())
+}
+
 /// Arguments of `bench kernel`.
 #[derive(Args)]
 pub struct KernelArgs {
@@ -439,6 +477,7 @@ pub fn main(b: BenchCommand) -> ExitCode {
     let r = match b {
         BenchCommand::Kernel(a) => kernel(&a),
         BenchCommand::Run(a) => run_bench(&a),
+        BenchCommand::Coupled(a) => coupled(&a),
         BenchCommand::Accuracy(a) => accuracy(&a),
         BenchCommand::Stability(a) => stability(&a),
     };
