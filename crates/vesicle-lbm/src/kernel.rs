@@ -135,6 +135,7 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
         let rin = Pack::rates(inp.rates_in);
         let rout = Pack::rates(inp.rates_out);
         let body = (Pack::<T, LANES>::splat(inp.body.0), Pack::<T, LANES>::splat(inp.body.1));
+        let no_body = inp.body.0 == T::ZERO && inp.body.1 == T::ZERO;
         // Interior columns 1 … nx−2 in packs; the last pack is shifted left to end at nx−2 and
         // overlaps the one before it, recomputing a few columns from the same inputs (same
         // bits), so there is no scalar tail.
@@ -181,9 +182,17 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
                 rout
             };
             if FORCED {
-                let fx = Pack::load(&inp.fx[x0..]) + body.0;
-                let fy = Pack::load(&inp.fy[x0..]) + body.1;
-                C::collide::<Pack<T, LANES>, true>(&mut h, fx, fy, &r);
+                let fx = Pack::load(&inp.fx[x0..]);
+                let fy = Pack::load(&inp.fy[x0..]);
+                if no_body && Pack::both_zero(fx, fy) {
+                    // A forced row is forced only near a membrane (a few packs of the row):
+                    // the other packs collide without the Guo terms. With F = 0 those terms
+                    // are exact zeros and J = j, so the bits are the same (the reference path
+                    // runs every row forced; `tests/kernel_equivalence.rs`).
+                    C::collide::<Pack<T, LANES>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
+                } else {
+                    C::collide::<Pack<T, LANES>, true>(&mut h, fx + body.0, fy + body.1, &r);
+                }
             } else {
                 C::collide::<Pack<T, LANES>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
             }

@@ -1,6 +1,6 @@
 //! Every fast kernel path equals the reference node-by-node path cell by cell, to the last bit
 //! (waLBerla's SweepEquivalenceTest idea): f64 and f32, TRT and BGK, with walls, a body force,
-//! a force field on some rows, and a two-viscosity region.
+//! a force field on parts of some rows, and a two-viscosity region.
 use vesicle_lbm::precision::Real;
 use vesicle_lbm::{Boundary, CollisionKind, Fluid, FluidConfig, KernelPath, NodeInit};
 
@@ -33,8 +33,11 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize, body: boo
     });
     for step in 0..40 {
         f.force_mut().clear();
+        // Forced rows are forced only in places (as near a membrane): some packs of them have
+        // no force and take the force-free collision inside a forced row (x % 13 == 5 puts
+        // forced nodes in lanes other than the first).
         for y in [4usize, 10, 11] {
-            for x in 0..nx {
+            for x in (0..nx).filter(|x| *x < 3 || (x / 8) % 3 == 1 || x % 13 == 5) {
                 f.force_mut().add(x, y, 1e-5 * ((x + step) as f64).sin(), -1e-5);
             }
         }

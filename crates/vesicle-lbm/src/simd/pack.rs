@@ -34,6 +34,17 @@ impl<T: Real, const N: usize> Pack<T, N> {
         Pack(*a)
     }
 
+    /// Whether every lane of `a` and of `b` is zero (±0): a pack of nodes without force.
+    #[inline(always)]
+    pub fn both_zero(a: Self, b: Self) -> bool {
+        // Folded with `|` rather than short-circuited, so it compiles to compares and one test.
+        let mut any = false;
+        for i in 0..N {
+            any |= (a.0[i] != T::ZERO) | (b.0[i] != T::ZERO);
+        }
+        !any
+    }
+
     /// Lane-wise `if mask { a } else { b }` (a blend).
     #[inline(always)]
     pub fn select(mask: &[bool; N], a: Self, b: Self) -> Self {
