@@ -67,8 +67,13 @@ fn node<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     }
 }
 
+#[inline(always)]
 fn runs<'a, T: Real>(inp: &RowInputs<'a, T>) -> [&'a [T]; Q] {
-    std::array::from_fn(|q| &inp.src[inp.grid.run(inp.links[q].src_q, inp.links[q].src_y)])
+    let mut r: [&'a [T]; Q] = [&inp.src[..0]; Q];
+    for (q, run) in r.iter_mut().enumerate() {
+        *run = &inp.src[inp.grid.run(inp.links[q].src_q, inp.links[q].src_y)];
+    }
+    r
 }
 
 /// Updates column `x` of the row with wrapped indices (edges, and the reference path).
@@ -82,14 +87,14 @@ fn update_column<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
 ) {
     let nx = inp.grid.nx;
     let wall = inp.links.iter().any(|l| l.add != 0.0);
-    let mut h: [T; Q] = std::array::from_fn(|q| {
+    // Plain loops rather than `array::from_fn` here and in the row set-up: whether LLVM
+    // inlined the `from_fn` closures depended on unrelated code (codegen-unit partitioning),
+    // and when it did not, they cost 1.3 % more instructions of a coupled step (cachegrind).
+    let mut h = [T::ZERO; Q];
+    for q in 0..Q {
         let xs = inp.grid.wrap_x_near(x as i64 - inp.links[q].dx as i64);
-        if wall {
-            runs[q][xs] + add[q]
-        } else {
-            runs[q][xs]
-        }
-    });
+        h[q] = if wall { runs[q][xs] + add[q] } else { runs[q][xs] };
+    }
     let (fx, fy) = if FORCED { (inp.fx[x], inp.fy[x]) } else { (T::ZERO, T::ZERO) };
     let flag = if CONTRAST { inp.inside[x] } else { 0 };
     node::<T, C, FORCED, CONTRAST>(inp, &mut h, flag, fx, fy);
@@ -126,12 +131,18 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
     let nx = inp.grid.nx;
     let links = inp.links;
     let runs = runs(inp);
-    let add: [T; Q] = std::array::from_fn(|q| T::from_f64(links[q].add));
+    let mut add = [T::ZERO; Q];
+    for q in 0..Q {
+        add[q] = T::from_f64(links[q].add);
+    }
     // Rows next to a moving wall add Ladd's term; elsewhere the populations are copied as they
     // are (the reference path follows the same rule, so the bits agree).
     let wall = links.iter().any(|l| l.add != 0.0);
     if nx >= LANES + 2 {
-        let addp: [Pack<T, LANES>; Q] = std::array::from_fn(|q| Pack::splat(add[q]));
+        let mut addp = [Pack::<T, LANES>::ZERO; Q];
+        for q in 0..Q {
+            addp[q] = Pack::splat(add[q]);
+        }
         let rin = Pack::rates(inp.rates_in);
         let rout = Pack::rates(inp.rates_out);
         let body = (Pack::<T, LANES>::splat(inp.body.0), Pack::<T, LANES>::splat(inp.body.1));
@@ -144,15 +155,20 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
         // keeps 18 pointers in registers instead of 18 slices (pointer + length) on the stack.
         // Column x of direction q reads element x − dx of its source run; for x in 1 … nx−2
         // and |dx| ≤ 1 that is inside the run.
-        let src: [*const T; Q] = std::array::from_fn(|q| {
+        let mut src = [std::ptr::null::<T>(); Q];
+        for q in 0..Q {
             assert!(runs[q].len() >= nx && links[q].dx.abs() <= 1);
-            runs[q].as_ptr().wrapping_offset(-(links[q].dx as isize))
-        });
+            src[q] = runs[q].as_ptr().wrapping_offset(-(links[q].dx as isize));
+        }
         assert!(out.len() >= Q * nx && inp.fx.len() >= nx && inp.fy.len() >= nx && inp.inside.len() >= nx);
         let dst: [*mut T; Q] = {
             let base = out.as_mut_ptr();
             // SAFETY: q·nx < out.len().
-            std::array::from_fn(|q| unsafe { base.add(q * nx) })
+            let mut d = [std::ptr::null_mut::<T>(); Q];
+            for (q, p) in d.iter_mut().enumerate() {
+                *p = unsafe { base.add(q * nx) };
+            }
+            d
         };
         let mut start = 1;
         loop {
