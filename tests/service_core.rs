@@ -154,17 +154,23 @@ fn a_panic_fails_that_job_only_and_the_worker_lives_on() {
     assert!(failed["error"]["message"].as_str().unwrap().contains("injected fault"));
 }
 
+/// A store at `url` holding one sweep of one tiny job, and that sweep.
+async fn store_with_one_tiny_job(url: &str) -> (rheosweep::store::Store, rheosweep::store::Submitted) {
+    let store = rheosweep::store::Store::open(url).await.unwrap();
+    let limits = rheosweep::sweep::Limits { max_jobs_per_sweep: 10, max_cells: 1_000_000 };
+    let spec = rheosweep::sweep::parse_spec(&json!({"base": tiny_base(1.0)}), &limits).unwrap();
+    let points = rheosweep::sweep::expand(&spec, &limits).unwrap();
+    let sweep = store.submit(&spec, &points).await.unwrap();
+    (store, sweep)
+}
+
 #[test]
 fn a_late_finish_from_an_expired_lease_is_rejected() {
     let dir = tempfile::tempdir().unwrap();
     let url = fresh_database(dir.path(), "lease");
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
     rt.block_on(async {
-        let store = rheosweep::store::Store::open(&url).await.unwrap();
-        let limits = rheosweep::sweep::Limits { max_jobs_per_sweep: 10, max_cells: 1_000_000 };
-        let spec = rheosweep::sweep::parse_spec(&json!({"base": tiny_base(1.0)}), &limits).unwrap();
-        let points = rheosweep::sweep::expand(&spec, &limits).unwrap();
-        store.submit(&spec, &points).await.unwrap();
+        let (store, _) = store_with_one_tiny_job(&url).await;
         let a = store.claim("host:1:a:w0", 1).await.unwrap().unwrap();
         tokio::time::sleep(Duration::from_millis(20)).await;
         assert_eq!(store.reap(|_| false).await.unwrap(), 1, "the expired lease is reaped");
@@ -187,11 +193,7 @@ fn a_sweep_reaches_progress_one_only_when_every_job_has_ended() {
     let url = fresh_database(dir.path(), "progress");
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
     rt.block_on(async {
-        let store = rheosweep::store::Store::open(&url).await.unwrap();
-        let limits = rheosweep::sweep::Limits { max_jobs_per_sweep: 10, max_cells: 1_000_000 };
-        let spec = rheosweep::sweep::parse_spec(&json!({"base": tiny_base(1.0)}), &limits).unwrap();
-        let points = rheosweep::sweep::expand(&spec, &limits).unwrap();
-        let sweep = store.submit(&spec, &points).await.unwrap();
+        let (store, sweep) = store_with_one_tiny_job(&url).await;
         let a = store.claim("host:1:a:w0", 60_000).await.unwrap().unwrap();
         assert!(store.heartbeat(&a.id, "host:1:a:w0", 60_000, 1.0, 100, 1.0, None).await.unwrap());
         let p = store.progress(&sweep.id).await.unwrap();

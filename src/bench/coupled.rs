@@ -11,7 +11,7 @@ use std::ops::ControlFlow;
 use std::time::Instant;
 use vesicle_lbm::params::Precision;
 use vesicle_lbm::precision::Real;
-use vesicle_lbm::{Boundary, CollisionKind, CoreError, Fluid, FluidConfig, Observer, Params, Progress, Simulation};
+use vesicle_lbm::{CollisionKind, CoreError, Fluid, Observer, Params, Progress, Simulation};
 
 /// What the interleaved run measured.
 #[derive(Debug, Clone, Serialize)]
@@ -54,24 +54,8 @@ impl<T: Real> KernelBox for Fluid<T> {
 }
 
 fn kernel_box<T: Real>(lx: usize, ly: usize, collision: CollisionKind) -> Result<Box<dyn KernelBox>, CoreError> {
-    // The same configuration as `bench kernel`: no walls, no force, uniform τ.
-    let cfg = FluidConfig {
-        nx: lx,
-        ny: ly,
-        boundary: Boundary::PeriodicBox,
-        collision,
-        tau_out: 0.8,
-        tau_in: 0.8,
-        lat_body_force: [0.0, 0.0],
-        threads: 1,
-    };
-    let mut f = Fluid::<T>::new(cfg)?;
-    f.init_with(|x, y| vesicle_lbm::NodeInit {
-        rho: 1.0,
-        u: [0.01 * ((y as f64) * 0.1).sin(), 0.01 * ((x as f64) * 0.1).cos()],
-        grad: [[0.0; 2]; 2],
-    });
-    Ok(Box::new(f))
+    // The same fluid as `bench kernel`.
+    Ok(Box::new(crate::bench::kernel::periodic_box::<T>(lx, ly, collision, 1)?))
 }
 
 struct Interleave {
@@ -154,7 +138,7 @@ pub fn measure(params: Params, rounds: usize) -> anyhow::Result<CoupledReport> {
     Ok(CoupledReport {
         lx: d.lx,
         ly: d.ly,
-        precision: format!("{:?}", params.precision).to_lowercase(),
+        precision: params.precision.name().to_string(),
         simd,
         rounds: ratios.len(),
         block_steps: obs.block_steps,

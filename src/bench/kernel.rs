@@ -55,26 +55,37 @@ pub fn measure(case: &KernelCase) -> anyhow::Result<KernelResult> {
     }
 }
 
-fn measure_typed<T: Real>(case: &KernelCase) -> anyhow::Result<KernelResult> {
+/// The measured fluid: a periodic box, no walls, no force, uniform τ, a gentle initial flow.
+pub fn periodic_box<T: Real>(
+    nx: usize,
+    ny: usize,
+    collision: CollisionKind,
+    threads: usize,
+) -> Result<Fluid<T>, vesicle_lbm::FluidError> {
     let cfg = FluidConfig {
-        nx: case.nx,
-        ny: case.ny,
+        nx,
+        ny,
         boundary: Boundary::PeriodicBox,
-        collision: case.collision,
+        collision,
         tau_out: 0.8,
         tau_in: 0.8,
         lat_body_force: [0.0, 0.0],
-        threads: case.threads,
+        threads,
     };
     let mut fluid = Fluid::<T>::new(cfg)?;
-    if let Some(p) = case.path {
-        fluid.set_kernel_path(p)?;
-    }
     fluid.init_with(|x, y| vesicle_lbm::NodeInit {
         rho: 1.0,
         u: [0.01 * ((y as f64) * 0.1).sin(), 0.01 * ((x as f64) * 0.1).cos()],
         grad: [[0.0; 2]; 2],
     });
+    Ok(fluid)
+}
+
+fn measure_typed<T: Real>(case: &KernelCase) -> anyhow::Result<KernelResult> {
+    let mut fluid = periodic_box::<T>(case.nx, case.ny, case.collision, case.threads)?;
+    if let Some(p) = case.path {
+        fluid.set_kernel_path(p)?;
+    }
     let cells = (case.nx * case.ny) as f64;
     // Warm-up: at least 5 steps and ~0.2 s, to fault in pages and settle frequency.
     let batch = ((2e7 / cells) as u64).max(1);

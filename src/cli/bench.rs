@@ -307,6 +307,17 @@ fn accuracy(a: &AccuracyArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The benchmark's parameters: Λ = `lambda`, then the `--set key=value` overrides.
+fn params_with_sets(lambda: f64, sets: &[String]) -> anyhow::Result<vesicle_lbm::Params> {
+    let mut map = serde_json::Map::new();
+    map.insert("lambda".into(), serde_json::json!(lambda));
+    for kv in sets {
+        crate::input::apply_set(&mut map, kv).map_err(|e| anyhow::anyhow!("{e}"))?;
+    }
+    crate::input::params_from_map(&map, "")
+        .map_err(|e| anyhow::anyhow!("{}", e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))
+}
+
 /// Arguments of `bench run`.
 #[derive(Args)]
 pub struct RunBenchArgs {
@@ -319,13 +330,7 @@ pub struct RunBenchArgs {
 }
 
 fn run_bench(a: &RunBenchArgs) -> anyhow::Result<()> {
-    let mut map = serde_json::Map::new();
-    map.insert("lambda".into(), serde_json::json!(4.0));
-    for kv in &a.set {
-        crate::input::apply_set(&mut map, kv).map_err(|e| anyhow::anyhow!("{e}"))?;
-    }
-    let params = crate::input::params_from_map(&map, "")
-        .map_err(|e| anyhow::anyhow!("{}", e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))?;
+    let params = params_with_sets(4.0, &a.set)?;
     let mut sim = vesicle_lbm::Simulation::new(params.clone())?;
     let d = sim.derived().clone();
     let t = std::time::Instant::now();
@@ -363,13 +368,7 @@ pub struct CoupledArgs {
 }
 
 fn coupled(a: &CoupledArgs) -> anyhow::Result<()> {
-    let mut map = serde_json::Map::new();
-    map.insert("lambda".into(), serde_json::json!(8.0));
-    for kv in &a.set {
-        crate::input::apply_set(&mut map, kv).map_err(|e| anyhow::anyhow!("{e}"))?;
-    }
-    let params = crate::input::params_from_map(&map, "")
-        .map_err(|e| anyhow::anyhow!("{}", e.iter().map(|x| x.to_string()).collect::<Vec<_>>().join("; ")))?;
+    let params = params_with_sets(8.0, &a.set)?;
     let r = crate::bench::coupled::measure(params, a.rounds)?;
     if a.json {
         println!("{}", serde_json::to_string(&r)?);
