@@ -118,7 +118,8 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
 
 /// Lanes per pack: one AVX-512 register of f64. 8 for f32 too: 16 (a full register) measured
 /// 150–200 MLUPS against 210–250 at 200² (register pressure: 9 populations × 16 lanes plus the
-/// temporaries of TRT).
+/// temporaries of TRT). Retried on the AVX-512 path alone with the current kernel (sixth
+/// session of 2026-12-13): slower in every interleaved pair, by about 25 % at 200² (docs/performance.md).
 const LANES: usize = 8;
 
 /// The fast update of one row (see the module doc). Returns the x-momentum given to a wall by
