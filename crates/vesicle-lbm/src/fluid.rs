@@ -274,6 +274,36 @@ impl<T: Real> Fluid<T> {
         (ux, uy)
     }
 
+    /// Σ_b Σ_a wx[a]·wy[b]·u(xs[a], ys[b]) over a full 4 × 4 stencil, u from
+    /// [`velocity_memo`](Self::velocity_memo): the loops of `ibm::interpolate`'s node sum
+    /// (rows outer, the same products and order, so the same bits) with the index checks made
+    /// once per node. Memo entries missing from the prefilled box are computed on demand.
+    #[inline]
+    pub(crate) fn interpolate_block(&mut self, xs: &[usize; 4], wx: &[f64; 4], ys: &[usize; 4], wy: &[f64; 4]) -> [f64; 2] {
+        let nx = self.grid.nx;
+        assert!(xs.iter().all(|&x| x < nx) && ys.iter().all(|&y| y < self.grid.ny));
+        assert_eq!(self.vel_memo.len(), self.grid.cells());
+        let mut u = [0.0; 2];
+        for b in 0..4 {
+            for a in 0..4 {
+                let w = wx[a] * wy[b];
+                let c = ys[b] * nx + xs[a];
+                // SAFETY: xs[a] < nx and ys[b] < ny (asserted), so c < nx·ny = vel_memo.len().
+                let (stamp, ux, uy) = unsafe { *self.vel_memo.get_unchecked(c) };
+                let (ux, uy) = if stamp == self.steps { (ux, uy) } else { self.velocity_memo_miss(xs[a], ys[b]) };
+                u[0] += w * ux;
+                u[1] += w * uy;
+            }
+        }
+        u
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn velocity_memo_miss(&mut self, x: usize, y: usize) -> (f64, f64) {
+        self.velocity_memo(x, y)
+    }
+
     /// Fills the velocity memo for the box of columns `x0..=x1` and rows `y0..=y1` (both
     /// unwrapped: wrapped here, a box as wide as the grid covers whole rows), with the values
     /// `velocity_memo` would compute: the same expression, node by node, in the same order,

@@ -173,7 +173,7 @@ impl<T: Real> Suspension<T> {
                         floor_i64(b[2]) - 1,
                         floor_i64(b[3]) + 2,
                     );
-                    interpolate_kept(m, mine, |x, y| fluid.velocity_memo(x, y));
+                    interpolate_kept(m, mine, fluid);
                 }
                 for (p, v) in m.pos.iter_mut().zip(&m.vel) {
                     p[0] += v[0];

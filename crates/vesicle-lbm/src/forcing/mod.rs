@@ -51,6 +51,27 @@ impl<T: Real> ForceField<T> {
         self.active[y] = true;
     }
 
+    /// What sixteen [`add`](Self::add) calls do for a node with a full 4 × 4 stencil (columns
+    /// `xs`, rows `ys`, 1D weights `wx`, `wy`, node force `f`), in the same order and with the
+    /// same products, so the same bits; the index checks are made once per node instead of
+    /// per cell (the spreading of `ibm::spread::spread_keep`, docs/performance.md).
+    #[inline]
+    pub(crate) fn add_block(&mut self, xs: &[usize; 4], wx: &[f64; 4], ys: &[usize; 4], wy: &[f64; 4], f: &[f64; 2]) {
+        let nx = self.grid.nx;
+        assert!(xs.iter().all(|&x| x < nx));
+        for b in 0..4 {
+            let y = ys[b];
+            let row = y * nx;
+            let (rx, ry) = (&mut self.fx[row..row + nx], &mut self.fy[row..row + nx]);
+            for a in 0..4 {
+                let w = wx[a] * wy[b];
+                rx[xs[a]] += T::from_f64(w * f[0]);
+                ry[xs[a]] += T::from_f64(w * f[1]);
+            }
+            self.active[y] = true;
+        }
+    }
+
     /// Force at node (x, y).
     pub fn get(&self, x: usize, y: usize) -> (f64, f64) {
         let c = self.grid.cell(x, y);

@@ -5,7 +5,9 @@
 use super::{stencil, DeltaKernel, Stencil};
 use crate::boundary::Boundary;
 use crate::field::Grid;
+use crate::fluid::Fluid;
 use crate::membrane::Membrane;
+use crate::precision::Real;
 
 /// Sets `m.vel` from the lattice velocity `u(x, y)`.
 pub fn interpolate(
@@ -21,15 +23,18 @@ pub fn interpolate(
     }
 }
 
-/// [`interpolate`] with the stencils [`super::spread::spread_keep`] kept for these very
-/// positions (the same numbers, without computing the stencils again).
-pub(crate) fn interpolate_kept(
-    m: &mut Membrane,
-    kept: &[(Stencil, Stencil)],
-    mut u_at: impl FnMut(usize, usize) -> (f64, f64),
-) {
+/// [`interpolate`] from `fluid.velocity_memo` with the stencils
+/// [`super::spread::spread_keep`] kept for these very positions (the same numbers, without
+/// computing the stencils again). Full 4 × 4 stencils take `Fluid::interpolate_block`, the
+/// same sums in the same order with the index checks hoisted.
+pub(crate) fn interpolate_kept<T: Real>(m: &mut Membrane, kept: &[(Stencil, Stencil)], fluid: &mut Fluid<T>) {
     for (v, k) in m.vel.iter_mut().zip(kept) {
-        *v = interpolate_node(&k.0, &k.1, &mut u_at);
+        let (sx, sy) = (&k.0, &k.1);
+        *v = if sx.n == 4 && sy.n == 4 {
+            fluid.interpolate_block(&sx.idx, &sx.w, &sy.idx, &sy.w)
+        } else {
+            interpolate_node(sx, sy, &mut |x, y| fluid.velocity_memo(x, y))
+        };
     }
 }
 

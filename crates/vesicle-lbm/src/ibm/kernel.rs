@@ -1,5 +1,6 @@
 //! Discrete delta kernels φ(r) (1D factors; the 2D weight is φ(x − X) φ(y − Y), Δx = 1),
 //! numerics.md §2.1.
+use crate::rounding::floor_i64;
 use serde::{Deserialize, Serialize};
 
 /// The immersed-boundary delta kernel.
@@ -77,8 +78,12 @@ impl DeltaKernel {
         match self {
             DeltaKernel::Peskin4 => {
                 // Closed form (TJFord/iblb2d ibm.cpp): one sqrt for the four weights.
-                let f = x.floor();
-                let r = x - f;
+                // `floor_i64`, not `f64::floor`: the baseline x86-64 target has no rounding
+                // instruction, so `floor` is a libm call (9·10⁶ instructions of 2244 in a
+                // coupled f32 profile, docs/performance.md). Equal to ⌊x⌋ for every finite
+                // position (a −0.0 becomes +0.0, which gives the same weights).
+                let i = floor_i64(x);
+                let r = x - i as f64;
                 let q = (1.0 + 4.0 * r * (1.0 - r)).sqrt();
                 let w = [
                     (3.0 - 2.0 * r - q) / 8.0,
@@ -86,11 +91,11 @@ impl DeltaKernel {
                     (1.0 + 2.0 * r + q) / 8.0,
                     (1.0 + 2.0 * r - q) / 8.0,
                 ];
-                (f as i64 - 1, w, 4)
+                (i - 1, w, 4)
             }
-            DeltaKernel::Cosine4 => self.generic(x, x.floor() as i64 - 1, 4),
-            DeltaKernel::Peskin3 => self.generic(x, (x + 0.5).floor() as i64 - 1, 3),
-            DeltaKernel::Linear2 => self.generic(x, x.floor() as i64, 2),
+            DeltaKernel::Cosine4 => self.generic(x, floor_i64(x) - 1, 4),
+            DeltaKernel::Peskin3 => self.generic(x, floor_i64(x + 0.5) - 1, 3),
+            DeltaKernel::Linear2 => self.generic(x, floor_i64(x), 2),
         }
     }
 

@@ -33,8 +33,12 @@ impl Stencil {
 pub(crate) fn stencil(kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, pos: [f64; 2]) -> (Stencil, Stencil) {
     let (x0, wx, n) = kernel.weights(pos[0]);
     let mut sx = Stencil { idx: [0; 4], w: [0.0; 4], n };
+    // One integer division for the first column, not one per column (`wrap_x` is a
+    // `rem_euclid`): the same indices.
+    let first = grid.wrap_x(x0);
     for m in 0..n {
-        sx.idx[m] = grid.wrap_x(x0 + m as i64);
+        let i = first + m;
+        sx.idx[m] = if i < grid.nx { i } else { i % grid.nx };
         sx.w[m] = wx[m];
     }
     let (y0, wy, n) = kernel.weights(pos[1]);

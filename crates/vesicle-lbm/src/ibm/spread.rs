@@ -28,7 +28,13 @@ pub(crate) fn spread_keep<T: Real>(
 ) {
     for ((p, f), k) in m.pos.iter().zip(&m.force).zip(kept.iter_mut()) {
         *k = stencil(kernel, grid, boundary, *p);
-        spread_node(&k.0, &k.1, f, field);
+        let (sx, sy) = (&k.0, &k.1);
+        if sx.n == 4 && sy.n == 4 {
+            // The 4-point kernels away from the walls: fixed loops, checks hoisted.
+            field.add_block(&sx.idx, &sx.w, &sy.idx, &sy.w, f);
+        } else {
+            spread_node(sx, sy, f, field);
+        }
     }
 }
 
