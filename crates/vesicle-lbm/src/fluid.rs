@@ -279,7 +279,13 @@ impl<T: Real> Fluid<T> {
     /// (rows outer, the same products and order, so the same bits) with the index checks made
     /// once per node. Memo entries missing from the prefilled box are computed on demand.
     #[inline]
-    pub(crate) fn interpolate_block(&mut self, xs: &[usize; 4], wx: &[f64; 4], ys: &[usize; 4], wy: &[f64; 4]) -> [f64; 2] {
+    pub(crate) fn interpolate_block(
+        &mut self,
+        xs: &[usize; 4],
+        wx: &[f64; 4],
+        ys: &[usize; 4],
+        wy: &[f64; 4],
+    ) -> [f64; 2] {
         let nx = self.grid.nx;
         assert!(xs.iter().all(|&x| x < nx) && ys.iter().all(|&y| y < self.grid.ny));
         assert_eq!(self.vel_memo.len(), self.grid.cells());
@@ -352,38 +358,30 @@ impl<T: Real> Fluid<T> {
             let start = ((l.src_y * Q + l.src_q) * nx + lo) as isize - l.dx as isize;
             (&self.f[start as usize..][..n], T::from_f64(l.add).to_f64())
         };
-        let (r0, a0) = run(0);
-        let (r1, a1) = run(1);
-        let (r2, a2) = run(2);
-        let (r3, a3) = run(3);
-        let (r4, a4) = run(4);
-        let (r5, a5) = run(5);
-        let (r6, a6) = run(6);
-        let (r7, a7) = run(7);
-        let (r8, a8) = run(8);
+        let mut runs: [&[T]; Q] = [&[]; Q];
+        let mut adds = [0.0; Q];
+        for q in 0..Q {
+            (runs[q], adds[q]) = run(q);
+        }
         let c = self.grid.cell(lo, y);
-        let fx = &self.force.fx[c..c + n];
-        let fy = &self.force.fy[c..c + n];
+        let cells = PrefillCells {
+            runs,
+            adds,
+            fx: &self.force.fx[c..c + n],
+            fy: &self.force.fy[c..c + n],
+            body: self.cfg.lat_body_force,
+            stamp: self.steps,
+        };
         let memo = &mut self.vel_memo[c..c + n];
-        let [bx, by] = self.cfg.lat_body_force;
-        let stamp = self.steps;
-        for i in 0..n {
-            // pre_collision, moments, total_force and macroscopic, written out.
-            let h = [
-                r0[i].to_f64() + a0,
-                r1[i].to_f64() + a1,
-                r2[i].to_f64() + a2,
-                r3[i].to_f64() + a3,
-                r4[i].to_f64() + a4,
-                r5[i].to_f64() + a5,
-                r6[i].to_f64() + a6,
-                r7[i].to_f64() + a7,
-                r8[i].to_f64() + a8,
-            ];
-            let (drho, jx, jy) = moments(&h);
-            let (fxi, fyi) = (fx[i].to_f64() + bx, fy[i].to_f64() + by);
-            let rho = 1.0 + drho;
-            memo[i] = (stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
+        match self.path {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the path was chosen by `KernelPath::detect` or checked by
+            // `set_kernel_path` against this CPU's features.
+            KernelPath::Avx512 => unsafe { prefill_cells_avx512(&cells, memo) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            KernelPath::Avx2 => unsafe { prefill_cells_avx2(&cells, memo) },
+            _ => prefill_cells(&cells, memo),
         }
     }
 
@@ -660,4 +658,59 @@ fn pre_collision_state(n: &NodeInit, tau: f64) -> [f64; Q] {
         }
         equilibrium_shifted(q, drho, n.u[0], n.u[1]) - 3.0 * tau * W[q] * n.rho * qg
     })
+}
+
+/// One contiguous run of a row for `Fluid::prefill_velocity`: the nine source runs of its
+/// pre-collision populations (`adds`: the wall terms), its force and the stamp to write.
+struct PrefillCells<'a, T> {
+    runs: [&'a [T]; Q],
+    adds: [f64; Q],
+    fx: &'a [T],
+    fy: &'a [T],
+    body: [f64; 2],
+    stamp: u64,
+}
+
+/// The memo entries of the run: `pre_collision`, `moments`, `total_force` and `macroscopic`
+/// written out, the same operations in the same order as `Fluid::velocity_memo`, so the same
+/// bits. Compiled for AVX2 and AVX-512 too (below): in the baseline instruction set it ran
+/// two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
+#[inline(always)]
+fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
+    let n = memo.len();
+    let [r0, r1, r2, r3, r4, r5, r6, r7, r8] = p.runs;
+    let (r0, r1, r2, r3, r4, r5, r6, r7, r8) =
+        (&r0[..n], &r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n], &r6[..n], &r7[..n], &r8[..n]);
+    let [a0, a1, a2, a3, a4, a5, a6, a7, a8] = p.adds;
+    let (fx, fy) = (&p.fx[..n], &p.fy[..n]);
+    let [bx, by] = p.body;
+    for i in 0..n {
+        let h = [
+            r0[i].to_f64() + a0,
+            r1[i].to_f64() + a1,
+            r2[i].to_f64() + a2,
+            r3[i].to_f64() + a3,
+            r4[i].to_f64() + a4,
+            r5[i].to_f64() + a5,
+            r6[i].to_f64() + a6,
+            r7[i].to_f64() + a7,
+            r8[i].to_f64() + a8,
+        ];
+        let (drho, jx, jy) = moments(&h);
+        let (fxi, fyi) = (fx[i].to_f64() + bx, fy[i].to_f64() + by);
+        let rho = 1.0 + drho;
+        memo[i] = (p.stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn prefill_cells_avx2<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
+    prefill_cells(p, memo)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn prefill_cells_avx512<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
+    prefill_cells(p, memo)
 }
