@@ -175,7 +175,7 @@ impl<T: Real> Fluid<T> {
             vel_memo: vec![(u64::MAX, 0.0, 0.0); grid.cells()],
             row_momentum: vec![0.0; ny],
             pool,
-            path: KernelPath::detect(),
+            path: KernelPath::detect_for::<T>(),
             steps: 0,
         })
     }
@@ -374,13 +374,14 @@ impl<T: Real> Fluid<T> {
         };
         let memo = &mut self.vel_memo[c..c + n];
         match self.path {
+            // AVX2 on the AVX-512 path too: 512-bit vectors here made a coupled f32 run (whose
+            // kernel uses 256-bit vectors) 6–10 % slower in wall time in interleaved runs,
+            // though they ran fewer instructions (docs/performance.md).
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: the path was chosen by `KernelPath::detect` or checked by
-            // `set_kernel_path` against this CPU's features.
-            KernelPath::Avx512 => unsafe { prefill_cells_avx512(&cells, memo) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above.
-            KernelPath::Avx2 => unsafe { prefill_cells_avx2(&cells, memo) },
+            // SAFETY: AVX2 is checked here (a cached flag).
+            KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
+                prefill_cells_avx2(&cells, memo)
+            },
             _ => prefill_cells(&cells, memo),
         }
     }
@@ -673,8 +674,8 @@ struct PrefillCells<'a, T> {
 
 /// The memo entries of the run: `pre_collision`, `moments`, `total_force` and `macroscopic`
 /// written out, the same operations in the same order as `Fluid::velocity_memo`, so the same
-/// bits. Compiled for AVX2 and AVX-512 too (below): in the baseline instruction set it ran
-/// two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
+/// bits. Compiled for AVX2 too (below): in the baseline instruction set it ran two lanes wide,
+/// and it was 4 % of a coupled f32 step (docs/performance.md).
 #[inline(always)]
 fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
     let n = memo.len();
@@ -706,11 +707,5 @@ fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)])
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn prefill_cells_avx2<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
-    prefill_cells(p, memo)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn prefill_cells_avx512<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
     prefill_cells(p, memo)
 }

@@ -274,7 +274,7 @@ pub enum KernelPath {
 }
 
 impl KernelPath {
-    /// The fastest path this CPU supports.
+    /// The widest instruction set this CPU supports (see [`detect_for`](Self::detect_for)).
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
@@ -286,6 +286,20 @@ impl KernelPath {
             }
         }
         KernelPath::Portable
+    }
+
+    /// The path for the packs of `T` on this CPU: AVX-512 only where a pack of [`LANES`]
+    /// values fills a 512-bit register (f64). A pack of f32 is 256 bits wide; compiled for
+    /// AVX-512 it ran 11–15 % slower than for AVX2, in the coupled step and in the bare kernel
+    /// alike (block-interleaved in one process, `examples/path_ab.rs`, seventh session of
+    /// 2026-12-13, docs/performance.md), while f64 gained 25 %.
+    pub fn detect_for<T>() -> Self {
+        let p = Self::detect();
+        #[cfg(target_arch = "x86_64")]
+        if p == KernelPath::Avx512 && LANES * std::mem::size_of::<T>() < 64 && std::is_x86_feature_detected!("avx2") {
+            return KernelPath::Avx2;
+        }
+        p
     }
 
     /// Name for provenance.
