@@ -638,6 +638,18 @@ impl<T: Real> Fluid<T> {
         m
     }
 
+    /// [`max_speed`](Self::max_speed) through the velocity memo: the whole grid prefilled row
+    /// by row (vectorised, `prefill_velocity`), then the largest u². The same value to the
+    /// bit: the memo holds the same velocities, and √ is monotone, so the largest √ is the √ of
+    /// the largest. The scalar sweep of `max_speed`, once per sample for the Mach guard, was
+    /// 1 % of a coupled f32 run (perf, docs/performance.md).
+    pub fn max_speed_memo(&mut self) -> f64 {
+        let (nx, ny) = (self.grid.nx as i64, self.grid.ny as i64);
+        self.prefill_velocity(0, nx - 1, 0, ny - 1);
+        let m2 = self.vel_memo.iter().fold(0.0f64, |m, &(_, ux, uy)| m.max(ux * ux + uy * uy));
+        m2.sqrt()
+    }
+
     /// Whether every stored population is finite.
     pub fn all_finite(&self) -> bool {
         self.f.iter().all(|v| v.is_finite())

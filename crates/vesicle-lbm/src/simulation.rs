@@ -561,6 +561,8 @@ impl<T: Real> Sim<T> {
     /// Records one sample and checks the invariants of DESIGN.md §4.
     fn sample(&mut self, eta_star: f64) -> Result<(), CoreError> {
         let strain = self.state.step as f64 * self.gamma();
+        // Computed here (it needs the fluid mutably, for its velocity memo), checked below.
+        let max_speed = self.susp.fluid_mut().max_speed_memo();
         let fluid = self.susp.fluid();
         if !eta_star.is_finite() || !fluid.all_finite() {
             return Err(
@@ -609,7 +611,7 @@ impl<T: Real> Sim<T> {
                 ));
             }
         }
-        let mach = fluid.max_speed() * 3f64.sqrt();
+        let mach = max_speed * 3f64.sqrt();
         self.state.max_mach = self.state.max_mach.max(mach);
         if mach > MACH_GUARD {
             return Err(self.unstable(UnstableReason::Mach, format!("local Mach number {mach:.3} > {MACH_GUARD}")));

@@ -288,6 +288,25 @@ fn the_coupled_step_equals_its_reference_path_bit_for_bit() {
     same_as_reference::<f32>(false);
 }
 
+#[test]
+fn the_mach_guard_s_max_speed_through_the_memo_equals_the_scalar_sweep() {
+    // `Fluid::max_speed_memo` (the sample's Mach guard) prefills the whole velocity memo and
+    // takes √ of the largest u²; `max_speed` computes every node's speed and takes the largest.
+    // Equal to the bit, under forces, walls and the periodic seams, f64 and f32.
+    fn check<T: vesicle_lbm::precision::Real>(periodic: bool) {
+        let mut s = crowded::<T>(periodic);
+        for _ in 0..50 {
+            s.step();
+        }
+        let scalar = s.fluid().max_speed();
+        assert!(scalar > 0.0);
+        assert_eq!(s.fluid_mut().max_speed_memo().to_bits(), scalar.to_bits());
+    }
+    check::<f64>(false);
+    check::<f64>(true);
+    check::<f32>(false);
+}
+
 fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool) {
     let (mut fast, mut slow) = (crowded::<T>(periodic), crowded::<T>(periodic));
     for _ in 0..400 {

@@ -73,7 +73,7 @@ impl DeltaKernel {
 
     /// The first lattice index and the weights of the nodes i0, i0+1, … covering the support
     /// around coordinate `x`, and their number.
-    #[inline]
+    #[inline(always)]
     pub fn weights(&self, x: f64) -> (i64, [f64; 4], usize) {
         match self {
             DeltaKernel::Peskin4 => {
