@@ -304,6 +304,8 @@ impl<T: Real> Fluid<T> {
         u
     }
 
+    /// `velocity_memo` out of line, for the rare node outside the prefilled box (keeps the
+    /// interpolation loop small).
     #[cold]
     #[inline(never)]
     fn velocity_memo_miss(&mut self, x: usize, y: usize) -> (f64, f64) {
