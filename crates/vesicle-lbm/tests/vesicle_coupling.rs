@@ -243,7 +243,7 @@ fn lagged_velocity_regression_linear2_kernel_stays_stable() {
 
 /// Eight vesicles pressed together in a 48 × 40 channel (or periodic box) at Λ = 5 with
 /// repulsion between them and from the walls, two of them across the periodic seam.
-fn crowded<T: vesicle_lbm::precision::Real>(periodic: bool) -> Suspension<T> {
+fn crowded<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: DeltaKernel) -> Suspension<T> {
     let (r0, tau_out) = (5.0, 1.0);
     let nu = (tau_out - 0.5) / 3.0;
     let gamma = 0.5 * nu / (r0 * r0);
@@ -258,7 +258,7 @@ fn crowded<T: vesicle_lbm::precision::Real>(periodic: bool) -> Suspension<T> {
             lat_body_force: [0.0, 0.0],
             threads: 1,
         },
-        kernel: DeltaKernel::Peskin4,
+        kernel,
         mechanics: Mechanics { kappa: 0.01, kappa_p: 3.0, kappa_a: 0.01 },
         repulsion: Repulsion { strength: 5e-3, cutoff: 2.0, wall_strength: 5e-3, wall_cutoff: 2.0 },
     };
@@ -283,9 +283,12 @@ fn the_coupled_step_equals_its_reference_path_bit_for_bit() {
     // `step_reference` does none of that. 400 steps: the repulsion is active from the start
     // (centres 11.5 apart for axes of about 2 × 6.1) and the vesicles move by a node gap.
     // Channel and periodic box (rows wrap), f64 and f32.
-    same_as_reference::<f64>(false);
-    same_as_reference::<f64>(true);
-    same_as_reference::<f32>(false);
+    // Peskin4 stencils are 4 × 4 (the fixed spreading and interpolation loops); peskin3's
+    // are 3 × 3 (the general loops of the kept-stencil path).
+    same_as_reference::<f64>(false, DeltaKernel::Peskin4);
+    same_as_reference::<f64>(true, DeltaKernel::Peskin4);
+    same_as_reference::<f32>(false, DeltaKernel::Peskin4);
+    same_as_reference::<f64>(false, DeltaKernel::Peskin3);
 }
 
 #[test]
@@ -294,7 +297,7 @@ fn the_mach_guard_s_max_speed_through_the_memo_equals_the_scalar_sweep() {
     // takes √ of the largest u²; `max_speed` computes every node's speed and takes the largest.
     // Equal to the bit, under forces, walls and the periodic seams, f64 and f32.
     fn check<T: vesicle_lbm::precision::Real>(periodic: bool) {
-        let mut s = crowded::<T>(periodic);
+        let mut s = crowded::<T>(periodic, DeltaKernel::Peskin4);
         for _ in 0..50 {
             s.step();
         }
@@ -307,8 +310,8 @@ fn the_mach_guard_s_max_speed_through_the_memo_equals_the_scalar_sweep() {
     check::<f32>(false);
 }
 
-fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool) {
-    let (mut fast, mut slow) = (crowded::<T>(periodic), crowded::<T>(periodic));
+fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: DeltaKernel) {
+    let (mut fast, mut slow) = (crowded::<T>(periodic, kernel), crowded::<T>(periodic, kernel));
     for _ in 0..400 {
         let (a, b) = (fast.step(), slow.step_reference());
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
@@ -320,7 +323,7 @@ fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool) {
         }
         v
     };
-    assert!(bits(&fast) == bits(&slow), "the fast step left its reference path (periodic: {periodic})");
+    assert!(bits(&fast) == bits(&slow), "the fast step left its reference path (periodic: {periodic}, {kernel:?})");
     // And the repulsion did act: some nodes are closer than the cut-off to another vesicle.
     let ms = fast.membranes();
     let close = ms.iter().enumerate().any(|(i, a)| {
