@@ -418,29 +418,34 @@ struct Sim<T: Real> {
     snapshot_strains: Vec<f64>,
 }
 
+/// The lattice suspension a run of `params` steps (its derived lattice values, `Params::derive`):
+/// a sheared channel with the run's collision, delta kernel, membrane moduli and repulsion.
+pub fn suspension_config(params: &Params, d: &Derived) -> SuspensionConfig {
+    SuspensionConfig {
+        fluid: FluidConfig {
+            nx: d.lx,
+            ny: d.ly,
+            boundary: Boundary::Channel { lat_u_wall: d.lat_u_wall },
+            collision: params.collision_kind(),
+            tau_out: d.tau_out,
+            tau_in: d.tau_in,
+            lat_body_force: [0.0, 0.0],
+            threads: params.threads as usize,
+        },
+        kernel: params.kernel,
+        mechanics: Mechanics { kappa: d.lat_kappa, kappa_p: d.lat_kappa_p, kappa_a: d.lat_kappa_a },
+        repulsion: Repulsion {
+            strength: d.lat_repulsion_strength,
+            cutoff: d.lat_repulsion_cutoff,
+            wall_strength: d.lat_repulsion_strength,
+            wall_cutoff: d.lat_repulsion_cutoff,
+        },
+    }
+}
+
 impl<T: Real> Sim<T> {
     fn new(params: Params, derived: Derived, membranes: Vec<Membrane>) -> Result<Self, CoreError> {
-        let d = &derived;
-        let cfg = SuspensionConfig {
-            fluid: FluidConfig {
-                nx: d.lx,
-                ny: d.ly,
-                boundary: Boundary::Channel { lat_u_wall: d.lat_u_wall },
-                collision: params.collision_kind(),
-                tau_out: d.tau_out,
-                tau_in: d.tau_in,
-                lat_body_force: [0.0, 0.0],
-                threads: params.threads as usize,
-            },
-            kernel: params.kernel,
-            mechanics: Mechanics { kappa: d.lat_kappa, kappa_p: d.lat_kappa_p, kappa_a: d.lat_kappa_a },
-            repulsion: Repulsion {
-                strength: d.lat_repulsion_strength,
-                cutoff: d.lat_repulsion_cutoff,
-                wall_strength: d.lat_repulsion_strength,
-                wall_cutoff: d.lat_repulsion_cutoff,
-            },
-        };
+        let cfg = suspension_config(&params, &derived);
         let n = membranes.len();
         let susp = Suspension::new(cfg, membranes, params.init)?;
         let mut snapshot_strains = params.snapshots.clone();

@@ -59,22 +59,6 @@ impl<T: Real> ForceField<T> {
     pub(crate) fn add_block(&mut self, xs: &[usize; 4], wx: &[f64; 4], ys: &[usize; 4], wy: &[f64; 4], f: &[f64; 2]) {
         let nx = self.grid.nx;
         assert!(xs.iter().all(|&x| x < nx));
-        let x0 = xs[0];
-        if xs[3] == x0 + 3 {
-            // Four neighbouring columns (the stencil does not straddle the periodic seam): the
-            // same sums on a run of four, which the compiler vectorises.
-            for b in 0..4 {
-                let row = ys[b] * nx + x0;
-                let (rx, ry) = (&mut self.fx[row..row + 4], &mut self.fy[row..row + 4]);
-                for a in 0..4 {
-                    let w = wx[a] * wy[b];
-                    rx[a] += T::from_f64(w * f[0]);
-                    ry[a] += T::from_f64(w * f[1]);
-                }
-                self.active[ys[b]] = true;
-            }
-            return;
-        }
         for b in 0..4 {
             let y = ys[b];
             let row = y * nx;

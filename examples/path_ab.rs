@@ -4,15 +4,16 @@
 //! resolve a 5 % difference; alternating blocks of a few hundred steps and taking the median
 //! of the per-pair ratios can (docs/performance.md).
 //!
-//! cargo run --release -p vesicle-lbm --example path_ab -- [f32|f64] [ROUNDS] [A B] [trt|bgk]
+//! cargo run --release --example path_ab -- [f32|f64] [ROUNDS] [A B] [trt|bgk]
 //! (paths: avx512, avx2, portable, reference; default f32 40 avx512 avx2 trt)
+//!
+//! The coupled scene is `rheosweep bench coupled`'s (default parameters, Λ = 8), built from the
+//! parameters as a run builds it; the box is `bench kernel`'s.
+use rheosweep::bench::kernel::periodic_box;
 use std::time::Instant;
-use vesicle_lbm::membrane::shape::ellipse_nodes;
 use vesicle_lbm::precision::Real;
-use vesicle_lbm::{
-    Boundary, CollisionKind, DeltaKernel, Fluid, FluidConfig, FluidInit, KernelPath, Mechanics, Membrane, Repulsion,
-    Suspension, SuspensionConfig,
-};
+use vesicle_lbm::simulation::suspension_config;
+use vesicle_lbm::{params::Collision, placement, Fluid, KernelPath, Params, Suspension};
 
 const BLOCK: usize = 240;
 
@@ -26,50 +27,17 @@ fn path(name: &str) -> KernelPath {
     }
 }
 
-/// The scene of `rheosweep bench run` at Λ = 8 (the derived lattice values of R0 = 20, χ = 0.2,
-/// Re = 0.5, Ca = 10, τ_out = 1).
-fn coupled<T: Real>(p: KernelPath, collision: CollisionKind) -> Suspension<T> {
-    let (r0, tau_out, lambda) = (20.0, 1.0, 8.0);
-    let nu = (tau_out - 0.5) / 3.0;
-    let gamma = 0.5 * nu / (r0 * r0);
-    let cfg = SuspensionConfig {
-        fluid: FluidConfig {
-            nx: 200,
-            ny: 200,
-            boundary: Boundary::Channel { lat_u_wall: gamma * 200.0 },
-            collision,
-            tau_out,
-            tau_in: 0.5 + lambda * (tau_out - 0.5),
-            lat_body_force: [0.0, 0.0],
-            threads: 1,
-        },
-        kernel: DeltaKernel::Peskin4,
-        mechanics: Mechanics { kappa: 0.027777777777777773, kappa_p: 3.0, kappa_a: 0.01 },
-        repulsion: Repulsion {
-            strength: 0.006944444444444444,
-            cutoff: 2.0,
-            wall_strength: 0.006944444444444444,
-            wall_cutoff: 2.0,
-        },
-    };
-    let m = Membrane::from_nodes(ellipse_nodes(r0, 0.8, 1.0, [100.0, 100.0], 0.5));
-    let mut s = Suspension::<T>::new(cfg, vec![m], FluidInit::Shear).unwrap();
+fn coupled<T: Real>(p: KernelPath, params: &Params) -> Suspension<T> {
+    let d = params.derive().expect("valid parameters");
+    let ms = placement::place(params, &d).expect("placement");
+    let mut s = Suspension::<T>::new(suspension_config(params, &d), ms, params.init).unwrap();
     s.fluid_mut().set_kernel_path(p).unwrap();
     s
 }
 
-fn bare<T: Real>(p: KernelPath, collision: CollisionKind) -> Fluid<T> {
-    let cfg = FluidConfig {
-        nx: 200,
-        ny: 200,
-        boundary: Boundary::PeriodicBox,
-        collision,
-        tau_out: 0.8,
-        tau_in: 0.8,
-        lat_body_force: [0.0, 0.0],
-        threads: 1,
-    };
-    let mut f = Fluid::<T>::new(cfg).unwrap();
+fn bare<T: Real>(p: KernelPath, params: &Params) -> Fluid<T> {
+    let d = params.derive().expect("valid parameters");
+    let mut f = periodic_box::<T>(d.lx, d.ly, params.collision_kind(), 1).unwrap();
     f.set_kernel_path(p).unwrap();
     f
 }
@@ -87,10 +55,11 @@ fn timed(mut step: impl FnMut()) -> f64 {
     t.elapsed().as_secs_f64()
 }
 
-fn compare<T: Real>(rounds: usize, a: KernelPath, b: KernelPath, c: CollisionKind) {
-    let (mut ca, mut cb) = (coupled::<T>(a, c), coupled::<T>(b, c));
-    let (mut ka, mut kb) = (bare::<T>(a, c), bare::<T>(b, c));
-    let mlups = |dt: f64| 40_000.0 * BLOCK as f64 / dt / 1e6;
+fn compare<T: Real>(rounds: usize, a: KernelPath, b: KernelPath, params: &Params) {
+    let (mut ca, mut cb) = (coupled::<T>(a, params), coupled::<T>(b, params));
+    let (mut ka, mut kb) = (bare::<T>(a, params), bare::<T>(b, params));
+    let cells = (ka.grid().nx * ka.grid().ny) as f64;
+    let mlups = |dt: f64| cells * BLOCK as f64 / dt / 1e6;
     let (mut rc, mut rk, mut ma, mut mb) = (vec![], vec![], vec![], vec![]);
     for r in 0..=rounds {
         // Alternate which goes first, so that a drift within a pair does not favour one side.
@@ -133,7 +102,7 @@ fn compare<T: Real>(rounds: usize, a: KernelPath, b: KernelPath, c: CollisionKin
     println!(
         "{} {} {} vs {}: coupled time ratio a/b median {:.3} (MLUPS {:.1} / {:.1}); bare kernel time ratio {:.3}; {rounds} pairs of {BLOCK} steps",
         T::NAME,
-        c.name(),
+        params.collision_kind().name(),
         a.name(),
         b.name(),
         median(rc),
@@ -149,12 +118,12 @@ fn main() {
     let rounds = args.get(1).map_or(40, |s| s.parse().unwrap());
     let a = path(args.get(2).map_or("avx512", |s| s.as_str()));
     let b = path(args.get(3).map_or("avx2", |s| s.as_str()));
-    let c = match args.get(4).map(|s| s.as_str()) {
-        Some("bgk") => CollisionKind::Bgk,
-        _ => CollisionKind::Trt { magic: 3.0 / 16.0 },
-    };
+    let mut params = Params { lambda: 8.0, ..Params::default() };
+    if args.get(4).map(|s| s.as_str()) == Some("bgk") {
+        params.collision = Collision::Bgk;
+    }
     match prec {
-        "f64" => compare::<f64>(rounds, a, b, c),
-        _ => compare::<f32>(rounds, a, b, c),
+        "f64" => compare::<f64>(rounds, a, b, &params),
+        _ => compare::<f32>(rounds, a, b, &params),
     }
 }
