@@ -5,7 +5,8 @@
 //! of the per-pair ratios can (docs/performance.md).
 //!
 //! cargo run --release --example path_ab -- [f32|f64] [ROUNDS] [A B] [trt|bgk]
-//! (paths: avx512, avx2, portable, reference; default f32 40 avx512 avx2 trt)
+//! (paths: avx512, avx2, portable, reference; default f32 40 avx512 avx2 trt; a path with
+//! `:2buf` appended sweeps with two population buffers instead of one, e.g. `avx2 avx2:2buf`)
 //!
 //! The coupled scene is `rheosweep bench coupled`'s (default parameters, Λ = 8), built from the
 //! parameters as a run builds it; the box is `bench kernel`'s.
@@ -17,6 +18,24 @@ use vesicle_lbm::{params::Collision, placement, Fluid, KernelPath, Params, Suspe
 
 const BLOCK: usize = 240;
 
+/// One side of the comparison: a kernel path, and whether it sweeps in place.
+#[derive(Clone, Copy)]
+struct Side {
+    path: KernelPath,
+    in_place: bool,
+}
+
+impl Side {
+    fn parse(spec: &str) -> Side {
+        let (name, two) = spec.strip_suffix(":2buf").map_or((spec, false), |n| (n, true));
+        Side { path: path(name), in_place: !two }
+    }
+
+    fn name(&self) -> String {
+        format!("{}{}", self.path.name(), if self.in_place { "" } else { ":2buf" })
+    }
+}
+
 fn path(name: &str) -> KernelPath {
     match name {
         "avx512" => KernelPath::Avx512,
@@ -27,18 +46,20 @@ fn path(name: &str) -> KernelPath {
     }
 }
 
-fn coupled<T: Real>(p: KernelPath, params: &Params) -> Suspension<T> {
+fn coupled<T: Real>(p: Side, params: &Params) -> Suspension<T> {
     let d = params.derive().expect("valid parameters");
     let ms = placement::place(params, &d).expect("placement");
     let mut s = Suspension::<T>::new(suspension_config(params, &d), ms, params.init).unwrap();
-    s.fluid_mut().set_kernel_path(p).unwrap();
+    s.fluid_mut().set_kernel_path(p.path).unwrap();
+    s.fluid_mut().set_in_place(p.in_place);
     s
 }
 
-fn bare<T: Real>(p: KernelPath, params: &Params) -> Fluid<T> {
+fn bare<T: Real>(p: Side, params: &Params) -> Fluid<T> {
     let d = params.derive().expect("valid parameters");
     let mut f = periodic_box::<T>(d.lx, d.ly, params.collision_kind(), 1).unwrap();
-    f.set_kernel_path(p).unwrap();
+    f.set_kernel_path(p.path).unwrap();
+    f.set_in_place(p.in_place);
     f
 }
 
@@ -55,7 +76,7 @@ fn timed(mut step: impl FnMut()) -> f64 {
     t.elapsed().as_secs_f64()
 }
 
-fn compare<T: Real>(rounds: usize, a: KernelPath, b: KernelPath, params: &Params) {
+fn compare<T: Real>(rounds: usize, a: Side, b: Side, params: &Params) {
     let (mut ca, mut cb) = (coupled::<T>(a, params), coupled::<T>(b, params));
     let (mut ka, mut kb) = (bare::<T>(a, params), bare::<T>(b, params));
     let cells = (ka.grid().nx * ka.grid().ny) as f64;
@@ -116,8 +137,8 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let prec = args.first().map_or("f32", |s| s.as_str());
     let rounds = args.get(1).map_or(40, |s| s.parse().unwrap());
-    let a = path(args.get(2).map_or("avx512", |s| s.as_str()));
-    let b = path(args.get(3).map_or("avx2", |s| s.as_str()));
+    let a = Side::parse(args.get(2).map_or("avx512", |s| s.as_str()));
+    let b = Side::parse(args.get(3).map_or("avx2", |s| s.as_str()));
     let mut params = Params { lambda: 8.0, ..Params::default() };
     if args.get(4).map(|s| s.as_str()) == Some("bgk") {
         params.collision = Collision::Bgk;

@@ -10,7 +10,7 @@ use crate::collision::trt::Trt;
 use crate::collision::{Collide, CollisionKind, Rates};
 use crate::field::Grid;
 use crate::forcing::ForceField;
-use crate::kernel::{dispatch, KernelPath, RowInputs};
+use crate::kernel::{dispatch, source_runs, KernelPath, RowInputs};
 use crate::lattice::d2q9::{CX, CY, Q, W};
 use crate::precision::Real;
 use rayon::prelude::*;
@@ -110,6 +110,10 @@ pub struct Fluid<T: Real> {
     /// Post-collision populations f*(t) (shifted), and the buffer the next step writes.
     f: PopulationBuffer<T>,
     f_next: PopulationBuffer<T>,
+    /// Whether a one-thread fast sweep overwrites `f` in place (`sweep_in_place`; default),
+    /// and the three saved rows it needs (row 0, row y − 1, row y).
+    in_place: bool,
+    row_copies: Vec<T>,
     links: Vec<[Link; Q]>,
     rates_out: Rates<T>,
     rates_in: Rates<T>,
@@ -166,6 +170,8 @@ impl<T: Real> Fluid<T> {
             cfg,
             f: PopulationBuffer::zeros(grid.populations_len()),
             f_next: PopulationBuffer::zeros(grid.populations_len()),
+            in_place: true,
+            row_copies: vec![T::ZERO; 3 * grid.row_len()],
             links,
             rates_out: Rates::new(cfg.collision, cfg.tau_out),
             rates_in: Rates::new(cfg.collision, cfg.tau_in),
@@ -202,6 +208,18 @@ impl<T: Real> Fluid<T> {
         }
         self.path = path;
         Ok(())
+    }
+
+    /// Chooses between the one-buffer sweep (`true`, the default; used with one thread and a
+    /// fast kernel path) and the two-buffer sweep (`false`): the same bits, for benchmarks
+    /// that compare the two.
+    pub fn set_in_place(&mut self, on: bool) {
+        self.in_place = on;
+    }
+
+    /// Whether steps sweep in place (one buffer) with the current settings.
+    pub fn in_place(&self) -> bool {
+        self.sweeps_in_place()
     }
 
     /// The grid.
@@ -478,67 +496,80 @@ impl<T: Real> Fluid<T> {
             (CollisionKind::Bgk, false) => self.sweep::<Bgk, false>(),
             (CollisionKind::Bgk, true) => self.sweep::<Bgk, true>(),
         }
-        std::mem::swap(&mut self.f, &mut self.f_next);
         self.steps += 1;
         self.wall_stress()
     }
 
+    /// Whether this step overwrites `f` row by row (`sweep_in_place`) instead of writing
+    /// `f_next`: one thread, a fast kernel path, and at least 3 rows (so that the rows
+    /// y − 1, y, y + 1 a row pulls from are distinct).
+    fn sweeps_in_place(&self) -> bool {
+        self.in_place && self.pool.is_none() && self.path != KernelPath::Reference && self.grid.ny >= 3
+    }
+
     fn sweep<C: Collide, const CONTRAST: bool>(&mut self) {
-        let g = self.grid;
-        let body = (T::from_f64(self.cfg.lat_body_force[0]), T::from_f64(self.cfg.lat_body_force[1]));
-        let has_body = self.cfg.lat_body_force != [0.0, 0.0];
-        let (src, links, inside, force) = (&self.f, &self.links, &self.inside, &self.force);
-        let (rates_out, rates_in) = (&self.rates_out, &self.rates_in);
-        let path = self.path;
-        let (flag_lo, flag_hi) = self.inside_rows.unwrap_or((1, 0));
-        let row = |y: usize, out: &mut [T]| -> f64 {
-            let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
-            let inp = RowInputs {
-                grid: g,
-                src,
-                links: &links[y],
-                inside: &inside[cells.clone()],
-                fx: &force.fx[cells.clone()],
-                fy: &force.fy[cells],
-                body,
-                rates_out,
-                rates_in,
-            };
-            // Rows without a flag take the uniform-τ kernel: with no flag set the flagged one
-            // selects the outside rates everywhere, so the bits are the same, but the hoisted
-            // rates make it faster (the flagged kernel was 70 % of a one-vesicle step's time,
-            // run on every row).
-            // The reference path runs every row with the general kernel (forced, and flagged
-            // when the contrast is on), so that `tests/kernel_equivalence.rs` checks these
-            // per-row fast paths (DESIGN.md §6) too.
-            let (forced, flagged) = if path == KernelPath::Reference {
-                (true, CONTRAST)
-            } else {
-                (has_body || force.active[y], CONTRAST && (flag_lo..=flag_hi).contains(&y))
-            };
-            match (forced, flagged) {
-                (true, true) => dispatch::<T, C, true, true>(path, &inp, out),
-                (true, false) => dispatch::<T, C, true, false>(path, &inp, out),
-                (false, true) => dispatch::<T, C, false, true>(path, &inp, out),
-                (false, false) => dispatch::<T, C, false, false>(path, &inp, out),
-            }
-        };
-        match &self.pool {
+        let in_place = self.sweeps_in_place();
+        let (ctx, bufs) = self.split_for_sweep();
+        if in_place {
+            return sweep_in_place::<T, C, CONTRAST>(&ctx, bufs);
+        }
+        let g = ctx.grid;
+        let src = &bufs.f[..];
+        let row =
+            |y: usize, out: &mut [T]| -> f64 { ctx.row::<C, CONTRAST>(y, source_runs(g, src, &ctx.links[y]), out) };
+        match bufs.pool {
             None => {
                 for (y, (out, p)) in
-                    self.f_next.chunks_exact_mut(g.row_len()).zip(self.row_momentum.iter_mut()).enumerate()
+                    bufs.f_next.chunks_exact_mut(g.row_len()).zip(bufs.row_momentum.iter_mut()).enumerate()
                 {
                     *p = row(y, out);
                 }
             }
             Some(pool) => pool.install(|| {
-                self.f_next
+                bufs.f_next
                     .par_chunks_exact_mut(g.row_len())
-                    .zip(self.row_momentum.par_iter_mut())
+                    .zip(bufs.row_momentum.par_iter_mut())
                     .enumerate()
                     .for_each(|(y, (out, p))| *p = row(y, out));
             }),
         }
+        std::mem::swap(bufs.f, bufs.f_next);
+    }
+
+    /// The fields a sweep reads (`SweepContext`) and the ones it writes, borrowed apart.
+    fn split_for_sweep(&mut self) -> (SweepContext<'_, T>, SweepBuffers<'_, T>) {
+        let Fluid {
+            grid,
+            cfg,
+            f,
+            f_next,
+            row_copies,
+            links,
+            rates_out,
+            rates_in,
+            inside,
+            inside_rows,
+            force,
+            row_momentum,
+            pool,
+            path,
+            ..
+        } = self;
+        (
+            SweepContext {
+                grid: *grid,
+                links,
+                inside,
+                force,
+                flag_rows: inside_rows.unwrap_or((1, 0)),
+                rates_out,
+                rates_in,
+                path: *path,
+                body: (T::from_f64(cfg.lat_body_force[0]), T::from_f64(cfg.lat_body_force[1])),
+                has_body: cfg.lat_body_force != [0.0, 0.0],
+            },
+            SweepBuffers { f, f_next, row_copies, row_momentum, pool: pool.as_ref() },
+        )
     }
 
     /// The wall stress of the last step (zero in a periodic box).
@@ -722,4 +753,112 @@ fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)])
 #[target_feature(enable = "avx2")]
 unsafe fn prefill_cells_avx2<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
     prefill_cells(p, memo)
+}
+
+/// What every row update of one sweep reads.
+struct SweepContext<'a, T: Real> {
+    grid: Grid,
+    links: &'a [[Link; Q]],
+    inside: &'a [u8],
+    force: &'a ForceField<T>,
+    /// First and last row with an inside flag ((1, 0): none).
+    flag_rows: (usize, usize),
+    rates_out: &'a Rates<T>,
+    rates_in: &'a Rates<T>,
+    path: KernelPath,
+    body: (T, T),
+    has_body: bool,
+}
+
+/// What one sweep writes.
+struct SweepBuffers<'a, T: Real> {
+    f: &'a mut PopulationBuffer<T>,
+    f_next: &'a mut PopulationBuffer<T>,
+    row_copies: &'a mut [T],
+    row_momentum: &'a mut [f64],
+    pool: Option<&'a rayon::ThreadPool>,
+}
+
+impl<T: Real> SweepContext<'_, T> {
+    /// Row y through the kernel, from the given source runs into `out` (its 9·nx
+    /// populations), with the per-row fast paths; returns the row's wall momentum.
+    #[inline(always)]
+    fn row<C: Collide, const CONTRAST: bool>(&self, y: usize, runs: [&[T]; Q], out: &mut [T]) -> f64 {
+        let g = self.grid;
+        let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
+        let inp = RowInputs {
+            grid: g,
+            runs,
+            links: &self.links[y],
+            inside: &self.inside[cells.clone()],
+            fx: &self.force.fx[cells.clone()],
+            fy: &self.force.fy[cells],
+            body: self.body,
+            rates_out: self.rates_out,
+            rates_in: self.rates_in,
+        };
+        // Rows without a flag take the uniform-τ kernel: with no flag set the flagged one
+        // selects the outside rates everywhere, so the bits are the same, but the hoisted
+        // rates make it faster (the flagged kernel was 70 % of a one-vesicle step's time,
+        // run on every row).
+        // The reference path runs every row with the general kernel (forced, and flagged
+        // when the contrast is on), so that `tests/kernel_equivalence.rs` checks these
+        // per-row fast paths (DESIGN.md §6) too.
+        let (forced, flagged) = if self.path == KernelPath::Reference {
+            (true, CONTRAST)
+        } else {
+            (self.has_body || self.force.active[y], CONTRAST && (self.flag_rows.0..=self.flag_rows.1).contains(&y))
+        };
+        let path = self.path;
+        match (forced, flagged) {
+            (true, true) => dispatch::<T, C, true, true>(path, &inp, out),
+            (true, false) => dispatch::<T, C, true, false>(path, &inp, out),
+            (false, true) => dispatch::<T, C, false, true>(path, &inp, out),
+            (false, false) => dispatch::<T, C, false, false>(path, &inp, out),
+        }
+    }
+}
+
+/// The update of the two-buffer sweep with one population buffer: row y is written over its
+/// own old values, in ascending y. A row pulls from the old rows y − 1, y and y + 1 only, so
+/// before row y is overwritten its old values are copied into a row buffer (`cur`), and the
+/// copy of row y − 1 made one row earlier (`prev`) serves as its lower neighbour; row y + 1
+/// is still old in place, except that the last row of a periodic box pulls from row 0, whose
+/// old values are kept from the start (`first`). The kernel reads the same values as from the
+/// other buffer, so the bits are the same (`tests/kernel_equivalence.rs`, where the reference
+/// path sweeps with two buffers). Why: the working set halves (one population buffer instead
+/// of two, plus three rows), so an f32 200² grid fits a 2 MiB L2 cache (docs/performance.md,
+/// eighth session). Needs ny ≥ 3, so that y − 1, y and y + 1 are three different rows.
+fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<'_, T>, bufs: SweepBuffers<'_, T>) {
+    let g = ctx.grid;
+    let (ny, nx, rl) = (g.ny, g.nx, g.row_len());
+    let f = &mut bufs.f[..];
+    let (first, rest) = bufs.row_copies.split_at_mut(rl);
+    let (mut prev, mut cur) = rest.split_at_mut(rl);
+    first.copy_from_slice(&f[..rl]);
+    for y in 0..ny {
+        cur.copy_from_slice(&f[y * rl..(y + 1) * rl]);
+        let (lo, hi) = f.split_at_mut((y + 1) * rl);
+        let mut runs: [&[T]; Q] = [&first[..0]; Q];
+        for (q, run) in runs.iter_mut().enumerate() {
+            let l = ctx.links[y][q];
+            let row: &[T] = if l.src_y == y {
+                cur
+            } else if l.src_y == (y + 1) % ny {
+                if y + 1 < ny {
+                    &hi[..rl]
+                } else {
+                    first
+                }
+            } else if y > 0 {
+                prev
+            } else {
+                // Row 0 of a periodic box pulls from row ny − 1, not yet overwritten.
+                &hi[(ny - 2) * rl..(ny - 1) * rl]
+            };
+            *run = &row[l.src_q * nx..(l.src_q + 1) * nx];
+        }
+        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, runs, &mut lo[y * rl..]);
+        std::mem::swap(&mut prev, &mut cur);
+    }
 }

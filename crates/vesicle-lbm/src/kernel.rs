@@ -4,8 +4,10 @@
 //! row y the kernel gathers the pre-collision populations f(t+1) along the links of
 //! `crate::boundary` (streaming, periodic x, halfway bounce-back with Ladd's term), collides
 //! them (BGK or TRT, Guo forcing, τ from the inside/outside flag) and writes f*(t+1) into the
-//! row's chunk of the other buffer. Rows are independent, so they can be split across threads
-//! without changing a single bit of the result.
+//! row's chunk `out`. The caller hands it the source runs: either the whole other buffer (the
+//! two-buffer sweep, whose rows are independent, so they can be split across threads without
+//! changing a single bit of the result) or saved copies of the neighbouring rows (the
+//! one-buffer sweep of `fluid::sweep_in_place`, one thread).
 //!
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
@@ -34,8 +36,10 @@ use crate::simd::Pack;
 /// Everything one row update reads.
 pub(crate) struct RowInputs<'a, T> {
     pub grid: Grid,
-    /// Post-collision populations of the previous step (whole buffer).
-    pub src: &'a [T],
+    /// The source run of each direction: the `nx` post-collision populations f*(t) that
+    /// direction q of this row pulls from (row `links[q].src_y`, direction `links[q].src_q`,
+    /// wherever the caller keeps that row: the other buffer, or a saved copy; `source_runs`).
+    pub runs: [&'a [T]; Q],
     /// Sources of the 9 directions of this row.
     pub links: &'a [Link; Q],
     /// Inside flags of this row (read when `CONTRAST`).
@@ -67,11 +71,12 @@ fn node<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     }
 }
 
+/// The source runs of one row's links in a whole population buffer `src` (the two-buffer sweep).
 #[inline(always)]
-fn runs<'a, T: Real>(inp: &RowInputs<'a, T>) -> [&'a [T]; Q] {
-    let mut r: [&'a [T]; Q] = [&inp.src[..0]; Q];
+pub(crate) fn source_runs<'a, T: Real>(grid: Grid, src: &'a [T], links: &[Link; Q]) -> [&'a [T]; Q] {
+    let mut r: [&'a [T]; Q] = [&src[..0]; Q];
     for (q, run) in r.iter_mut().enumerate() {
-        *run = &inp.src[inp.grid.run(inp.links[q].src_q, inp.links[q].src_y)];
+        *run = &src[grid.run(links[q].src_q, links[q].src_y)];
     }
     r
 }
@@ -108,12 +113,12 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
-    let runs = runs(inp);
+    let runs = &inp.runs;
     let add: [T; Q] = std::array::from_fn(|q| T::from_f64(inp.links[q].add));
     for x in 0..inp.grid.nx {
-        update_column::<T, C, FORCED, CONTRAST>(inp, &runs, &add, x, out);
+        update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
     }
-    wall_momentum(&runs, inp.links, inp.grid.nx)
+    wall_momentum(runs, inp.links, inp.grid.nx)
 }
 
 /// Lanes per pack: one AVX-512 register of f64. 8 for f32 too: 16 (a full register) measured
@@ -131,7 +136,7 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
 ) -> f64 {
     let nx = inp.grid.nx;
     let links = inp.links;
-    let runs = runs(inp);
+    let runs = &inp.runs;
     let mut add = [T::ZERO; Q];
     for q in 0..Q {
         add[q] = T::from_f64(links[q].add);
@@ -227,14 +232,14 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
             start = if start == 1 { LANES } else { start + LANES };
         }
         for x in [0, nx - 1] {
-            update_column::<T, C, FORCED, CONTRAST>(inp, &runs, &add, x, out);
+            update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
         }
     } else {
         for x in 0..nx {
-            update_column::<T, C, FORCED, CONTRAST>(inp, &runs, &add, x, out);
+            update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
         }
     }
-    wall_momentum(&runs, links, nx)
+    wall_momentum(runs, links, nx)
 }
 
 /// Momentum exchange with the walls (numerics.md §4a): for every reflected link, the wall takes

@@ -1,14 +1,26 @@
 //! Every fast kernel path equals the reference node-by-node path cell by cell, to the last bit
 //! (waLBerla's SweepEquivalenceTest idea): f64 and f32, TRT and BGK, with walls, a body force,
-//! a force field on parts of some rows, and a two-viscosity region.
+//! a force field on parts of some rows, and a two-viscosity region; in a channel and in a
+//! periodic box, with the one-buffer (in-place) sweep and the two-buffer one (the reference
+//! path always sweeps with two buffers).
 use vesicle_lbm::precision::Real;
 use vesicle_lbm::{Boundary, CollisionKind, Fluid, FluidConfig, KernelPath, NodeInit};
 
-fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize, body: bool) -> Option<Vec<T>> {
+/// One scene: the grid, walls or not, and which sweep the fast paths take.
+#[derive(Clone, Copy, Debug)]
+struct Scene {
+    nx: usize,
+    ny: usize,
+    boundary: Boundary,
+    in_place: bool,
+}
+
+fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: bool) -> Option<Vec<T>> {
+    let Scene { nx, ny, boundary, in_place } = sc;
     let cfg = FluidConfig {
         nx,
-        ny: 23,
-        boundary: Boundary::Channel { lat_u_wall: 0.05 },
+        ny,
+        boundary,
         collision,
         tau_out: 0.9,
         tau_in: 4.0,
@@ -19,8 +31,11 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize, body: boo
     };
     let mut f = Fluid::<T>::new(cfg).unwrap();
     f.set_kernel_path(path).ok()?;
+    f.set_in_place(in_place);
+    // The sweep asked for is the one taken (one thread, at least 3 rows, a fast path).
+    assert_eq!(f.in_place(), in_place && path != KernelPath::Reference && ny >= 3);
     let g = f.grid();
-    for y in 6..15 {
+    for y in (6..15).filter(|y| *y < ny) {
         for x in 3..(nx / 2) {
             f.inside_mut()[g.cell(x, y)] = 1;
         }
@@ -36,7 +51,7 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize, body: boo
         // Forced rows are forced only in places (as near a membrane): some packs of them have
         // no force and take the force-free collision inside a forced row (x % 13 == 5 puts
         // forced nodes in lanes other than the first).
-        for y in [4usize, 10, 11] {
+        for y in [4usize, 10, 11].map(|y| y % ny) {
             for x in (0..nx).filter(|x| *x < 3 || (x / 8) % 3 == 1 || x % 13 == 5) {
                 f.force_mut().add(x, y, 1e-5 * ((x + step) as f64).sin(), -1e-5);
             }
@@ -47,21 +62,39 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, nx: usize, body: boo
 }
 
 fn check<T: Real + PartialEq>() {
-    // 200: many packs and an overlapping last one; 17: two overlapping packs; 10: exactly one
-    // (LANES + 2); 9, 5, 2: too narrow for a pack (all columns wrapped).
+    let channel = Boundary::Channel { lat_u_wall: 0.05 };
+    // In x — 200: many packs and an overlapping last one; 17: two overlapping packs; 10:
+    // exactly one (LANES + 2); 9, 5, 2: too narrow for a pack (all columns wrapped). In y — a
+    // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
+    // seam), of 3 (the fewest the in-place sweep takes: every row's neighbours are the seam
+    // rows) and of 2 (the two-buffer sweep, also when in place is asked for).
+    let mut scenes = Vec::new();
     for nx in [200usize, 17, 10, 9, 5, 2] {
-        for collision in [CollisionKind::Trt { magic: 3.0 / 16.0 }, CollisionKind::Bgk] {
+        for (ny, boundary) in
+            [(23, channel), (23, Boundary::PeriodicBox), (3, Boundary::PeriodicBox), (2, Boundary::PeriodicBox)]
+        {
+            if nx < 10 && boundary == Boundary::PeriodicBox && ny != 23 {
+                continue;
+            }
+            scenes.push(Scene { nx, ny, boundary, in_place: true });
+        }
+    }
+    for collision in [CollisionKind::Trt { magic: 3.0 / 16.0 }, CollisionKind::Bgk] {
+        for sc in &scenes {
             for body in [true, false] {
-                let reference = run::<T>(KernelPath::Reference, collision, nx, body).unwrap();
+                let reference = run::<T>(KernelPath::Reference, collision, *sc, body).unwrap();
                 for path in [KernelPath::Portable, KernelPath::Avx2, KernelPath::Avx512] {
-                    let Some(fast) = run::<T>(path, collision, nx, body) else { continue };
-                    let diff = reference.iter().zip(&fast).position(|(a, b)| a != b);
-                    assert!(
-                        diff.is_none(),
-                        "{} {collision:?} nx={nx} body={body} {}: first difference at {diff:?}",
-                        T::NAME,
-                        path.name()
-                    );
+                    for in_place in [true, false] {
+                        let sc = Scene { in_place, ..*sc };
+                        let Some(fast) = run::<T>(path, collision, sc, body) else { continue };
+                        let diff = reference.iter().zip(&fast).position(|(a, b)| a != b);
+                        assert!(
+                            diff.is_none(),
+                            "{} {collision:?} {sc:?} body={body} {}: first difference at {diff:?}",
+                            T::NAME,
+                            path.name()
+                        );
+                    }
                 }
             }
         }
