@@ -177,3 +177,18 @@ fn bench_coupled_prints_the_median_ratio_of_interleaved_blocks() {
     assert!(v["coupled_mlups"].as_f64().unwrap() > 0.0 && v["kernel_mlups"].as_f64().unwrap() > 0.0);
     assert_eq!((v["lx"].as_u64(), v["ly"].as_u64()), (Some(48), Some(48)), "{v}");
 }
+
+/// `bench kernel --json` prints one object with the measured MLUPS and how it swept: in place
+/// (one buffer) with one thread, two buffers with two. Only the contract is tested here.
+#[test]
+fn bench_kernel_prints_one_object_with_mlups_and_the_sweep() {
+    for (threads, sweep) in [("1", "one_buffer"), ("2", "two_buffers")] {
+        let o =
+            run(&["bench", "kernel", "--nx", "24", "--ny", "12", "--threads", threads, "--seconds", "0.05", "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(v["mlups"].as_f64().unwrap() > 0.0, "{v}");
+        assert_eq!((v["nx"].as_u64(), v["ny"].as_u64()), (Some(24), Some(12)), "{v}");
+        assert_eq!(v["sweep"], sweep, "{v}");
+    }
+}

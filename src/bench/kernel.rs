@@ -25,6 +25,8 @@ pub struct KernelResult {
     pub mlups: f64,
     /// Kernel path measured.
     pub simd: String,
+    /// `one_buffer` (the in-place sweep of one thread) or `two_buffers` (several threads).
+    pub sweep: String,
 }
 
 /// What to measure.
@@ -115,5 +117,6 @@ fn measure_typed<T: Real>(case: &KernelCase) -> anyhow::Result<KernelResult> {
         wall_seconds: wall,
         mlups: cells * steps as f64 / wall / 1e6,
         simd: fluid.kernel_path().name().to_string(),
+        sweep: if fluid.in_place() { "one_buffer" } else { "two_buffers" }.to_string(),
     })
 }

@@ -448,16 +448,16 @@ fn kernel(a: &KernelArgs) -> anyhow::Result<()> {
     let mut results: Vec<KernelResult> = Vec::new();
     if !a.json {
         println!(
-            "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9} {:>8} {:>9}",
-            "nx", "ny", "coll", "prec", "thr", "MLUPS", "wall s", "simd"
+            "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9} {:>8} {:>9} {:>11}",
+            "nx", "ny", "coll", "prec", "thr", "MLUPS", "wall s", "simd", "sweep"
         );
     }
     for c in &cases {
         let r = measure(c)?;
         if !a.json {
             println!(
-                "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9.1} {:>8.2} {:>9}",
-                r.nx, r.ny, r.collision, r.precision, r.threads, r.mlups, r.wall_seconds, r.simd
+                "{:>6} {:>6} {:>4} {:>4} {:>3} {:>9.1} {:>8.2} {:>9} {:>11}",
+                r.nx, r.ny, r.collision, r.precision, r.threads, r.mlups, r.wall_seconds, r.simd, r.sweep
             );
         }
         results.push(r);
