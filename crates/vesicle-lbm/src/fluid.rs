@@ -111,9 +111,11 @@ pub struct Fluid<T: Real> {
     f: PopulationBuffer<T>,
     f_next: PopulationBuffer<T>,
     /// Whether a one-thread fast sweep overwrites `f` in place (`sweep_in_place`; default),
-    /// and the three saved rows it needs (row 0, row y − 1, row y).
+    /// the three saved rows it needs (row 0, row y − 1, row y), and per row which of its runs
+    /// are read after (or while) the row is overwritten, so must be saved (`saved_runs`).
     in_place: bool,
     row_copies: Vec<T>,
+    save_runs: Vec<[bool; Q]>,
     links: Vec<[Link; Q]>,
     rates_out: Rates<T>,
     rates_in: Rates<T>,
@@ -164,7 +166,8 @@ impl<T: Real> Fluid<T> {
             None
         };
         let grid = Grid { nx, ny };
-        let links = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
+        let links: Vec<[Link; Q]> = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
+        let save_runs = saved_runs(&links);
         Ok(Fluid {
             grid,
             cfg,
@@ -172,6 +175,7 @@ impl<T: Real> Fluid<T> {
             f_next: PopulationBuffer::zeros(grid.populations_len()),
             in_place: true,
             row_copies: vec![T::ZERO; 3 * grid.row_len()],
+            save_runs,
             links,
             rates_out: Rates::new(cfg.collision, cfg.tau_out),
             rates_in: Rates::new(cfg.collision, cfg.tau_in),
@@ -544,6 +548,7 @@ impl<T: Real> Fluid<T> {
             f,
             f_next,
             row_copies,
+            save_runs,
             links,
             rates_out,
             rates_in,
@@ -568,7 +573,7 @@ impl<T: Real> Fluid<T> {
                 body: (T::from_f64(cfg.lat_body_force[0]), T::from_f64(cfg.lat_body_force[1])),
                 has_body: cfg.lat_body_force != [0.0, 0.0],
             },
-            SweepBuffers { f, f_next, row_copies, row_momentum, pool: pool.as_ref() },
+            SweepBuffers { f, f_next, row_copies, save_runs, row_momentum, pool: pool.as_ref() },
         )
     }
 
@@ -775,6 +780,7 @@ struct SweepBuffers<'a, T: Real> {
     f: &'a mut PopulationBuffer<T>,
     f_next: &'a mut PopulationBuffer<T>,
     row_copies: &'a mut [T],
+    save_runs: &'a [[bool; Q]],
     row_momentum: &'a mut [f64],
     pool: Option<&'a rayon::ThreadPool>,
 }
@@ -819,46 +825,105 @@ impl<T: Real> SweepContext<'_, T> {
     }
 }
 
+/// Which runs of each row the one-buffer sweep must save before it overwrites the row: those
+/// read by a row swept at the same time or later (in ascending y) — the row itself (c_y = 0,
+/// and every bounce-back link of a wall row), the row above it (c_y = +1), and in a periodic
+/// box the last row reading row 0 across the seam. The runs a row pulls from the rows not yet
+/// swept are read where they are. In a periodic box 6 of the 9 runs of a row are saved (0, 1,
+/// 3 for the row itself, 2, 5, 6 for the next), not all 9: the copies were 16 % of a coupled
+/// f32 step's samples when every run was copied (perf, eighth session).
+fn saved_runs(links: &[[Link; Q]]) -> Vec<[bool; Q]> {
+    let mut save = vec![[false; Q]; links.len()];
+    for (y, row) in links.iter().enumerate() {
+        for l in row {
+            if l.src_y <= y {
+                save[l.src_y][l.src_q] = true;
+            }
+        }
+    }
+    save
+}
+
 /// The update of the two-buffer sweep with one population buffer: row y is written over its
-/// own old values, in ascending y. A row pulls from the old rows y − 1, y and y + 1 only, so
-/// before row y is overwritten its old values are copied into a row buffer (`cur`), and the
-/// copy of row y − 1 made one row earlier (`prev`) serves as its lower neighbour; row y + 1
-/// is still old in place, except that the last row of a periodic box pulls from row 0, whose
-/// old values are kept from the start (`first`). The kernel reads the same values as from the
-/// other buffer, so the bits are the same (`tests/kernel_equivalence.rs`, where the reference
-/// path sweeps with two buffers). Why: the working set halves (one population buffer instead
-/// of two, plus three rows), so an f32 200² grid fits a 2 MiB L2 cache (docs/performance.md,
-/// eighth session). Needs ny ≥ 3, so that y − 1, y and y + 1 are three different rows.
+/// own old values, in ascending y. A row pulls from the old rows y − 1, y and y + 1 only. Row
+/// y + 1 is still old in place; before row y is overwritten, the runs of it that row y itself
+/// and row y + 1 read are copied into a row buffer (`cur`), and the copy of row y − 1 made one
+/// row earlier (`prev`) serves as the lower neighbour. The last row of a periodic box pulls
+/// from row 0, whose saved runs are kept from the start (`first`); row 0 pulls from row
+/// ny − 1, not yet overwritten. Which runs are saved: `saved_runs`. The kernel reads the same
+/// values as from the other buffer, so the bits are the same (`tests/kernel_equivalence.rs`,
+/// where the reference path sweeps with two buffers). Why: the working set halves (one
+/// population buffer instead of two, plus three rows), so an f32 200² grid fits a 2 MiB L2
+/// cache (docs/performance.md, eighth session). Needs ny ≥ 3, so that y − 1, y and y + 1 are
+/// three different rows.
 fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<'_, T>, bufs: SweepBuffers<'_, T>) {
     let g = ctx.grid;
     let (ny, nx, rl) = (g.ny, g.nx, g.row_len());
     let f = &mut bufs.f[..];
+    let save = |to: &mut [T], from: &[T], runs: &[bool; Q]| {
+        for (q, keep) in runs.iter().enumerate() {
+            if *keep {
+                to[q * nx..(q + 1) * nx].copy_from_slice(&from[q * nx..(q + 1) * nx]);
+            }
+        }
+    };
     let (first, rest) = bufs.row_copies.split_at_mut(rl);
     let (mut prev, mut cur) = rest.split_at_mut(rl);
-    first.copy_from_slice(&f[..rl]);
+    save(first, &f[..rl], &bufs.save_runs[0]);
     for y in 0..ny {
-        cur.copy_from_slice(&f[y * rl..(y + 1) * rl]);
+        save(cur, &f[y * rl..(y + 1) * rl], &bufs.save_runs[y]);
         let (lo, hi) = f.split_at_mut((y + 1) * rl);
         let mut runs: [&[T]; Q] = [&first[..0]; Q];
         for (q, run) in runs.iter_mut().enumerate() {
             let l = ctx.links[y][q];
             let row: &[T] = if l.src_y == y {
                 cur
-            } else if l.src_y == (y + 1) % ny {
-                if y + 1 < ny {
-                    &hi[..rl]
-                } else {
-                    first
-                }
-            } else if y > 0 {
+            } else if l.src_y > y {
+                // Not swept yet: row y + 1, or row ny − 1 for row 0 of a periodic box.
+                &hi[(l.src_y - y - 1) * rl..(l.src_y - y) * rl]
+            } else if l.src_y + 1 == y {
                 prev
             } else {
-                // Row 0 of a periodic box pulls from row ny − 1, not yet overwritten.
-                &hi[(ny - 2) * rl..(ny - 1) * rl]
+                // The last row of a periodic box, pulling from row 0.
+                first
             };
             *run = &row[l.src_q * nx..(l.src_q + 1) * nx];
         }
         bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, runs, &mut lo[y * rl..]);
         std::mem::swap(&mut prev, &mut cur);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn saved(boundary: Boundary, y: usize) -> Vec<usize> {
+        let grid = Grid { nx: 12, ny: 7 };
+        let links: Vec<[Link; Q]> = (0..grid.ny).map(|y| boundary.row_links(&grid, y)).collect();
+        (0..Q).filter(|q| saved_runs(&links)[y][*q]).collect()
+    }
+
+    /// The one-buffer sweep saves of a row exactly the runs read once it is being overwritten:
+    /// its own c_y = 0 runs (0, 1, 3) and the c_y = +1 runs the next row pulls (2, 5, 6); row 0
+    /// of a periodic box all 9 (the last row pulls its c_y = −1 runs 4, 7, 8 across the seam);
+    /// the last row of a periodic box only 0, 1, 3 (row 0 has pulled from it already); a
+    /// bottom wall row all 9 (its bounce-back links read its 4, 7, 8 too); a top
+    /// wall row its own 0, 1, 3 and the 2, 5, 6 its bounce-back links read (D2Q9 numbering of
+    /// `lattice::d2q9`).
+    #[test]
+    fn the_in_place_sweep_saves_the_runs_read_after_they_are_overwritten() {
+        assert_eq!((CX[5], CY[5], CX[6], CY[6]), (1, 1, -1, 1), "numbering assumed above");
+        let periodic = Boundary::PeriodicBox;
+        let channel = Boundary::Channel { lat_u_wall: 0.01 };
+        assert_eq!(saved(periodic, 0), (0..Q).collect::<Vec<_>>());
+        for y in [1, 3] {
+            assert_eq!(saved(periodic, y), [0, 1, 2, 3, 5, 6], "periodic row {y}");
+        }
+        // Row 0, which pulls from the last row, was swept before it.
+        assert_eq!(saved(periodic, 6), [0, 1, 3]);
+        assert_eq!(saved(channel, 0), (0..Q).collect::<Vec<_>>());
+        assert_eq!(saved(channel, 3), [0, 1, 2, 3, 5, 6]);
+        assert_eq!(saved(channel, 6), [0, 1, 2, 3, 5, 6]);
     }
 }
