@@ -860,10 +860,20 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
     let g = ctx.grid;
     let (ny, nx, rl) = (g.ny, g.nx, g.row_len());
     let f = &mut bufs.f[..];
+    // Neighbouring saved runs are one contiguous copy (0–3 and 5–6 in the interior): two
+    // copies instead of six made a coupled f64 step 2–5 % faster (path_ab, eighth session).
     let save = |to: &mut [T], from: &[T], runs: &[bool; Q]| {
-        for (q, keep) in runs.iter().enumerate() {
-            if *keep {
-                to[q * nx..(q + 1) * nx].copy_from_slice(&from[q * nx..(q + 1) * nx]);
+        let mut q = 0;
+        while q < Q {
+            if runs[q] {
+                let mut end = q + 1;
+                while end < Q && runs[end] {
+                    end += 1;
+                }
+                to[q * nx..end * nx].copy_from_slice(&from[q * nx..end * nx]);
+                q = end;
+            } else {
+                q += 1;
             }
         }
     };
