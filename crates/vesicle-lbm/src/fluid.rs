@@ -109,6 +109,8 @@ pub struct Fluid<T: Real> {
     cfg: FluidConfig,
     /// Post-collision populations f*(t) (shifted), and the buffer the next step writes.
     f: PopulationBuffer<T>,
+    /// Empty while every step sweeps in place (`ensure_second_buffer` allocates it when a
+    /// setting needs the two-buffer sweep), so that a one-thread run holds one buffer.
     f_next: PopulationBuffer<T>,
     /// Whether a one-thread fast sweep overwrites `f` in place (`sweep_in_place`; default),
     /// the three saved rows it needs (row 0, row y − 1, row y), and per row which of its runs
@@ -172,7 +174,7 @@ impl<T: Real> Fluid<T> {
             grid,
             cfg,
             f: PopulationBuffer::zeros(grid.populations_len()),
-            f_next: PopulationBuffer::zeros(grid.populations_len()),
+            f_next: PopulationBuffer::zeros(0),
             in_place: true,
             row_copies: vec![T::ZERO; 3 * grid.row_len()],
             save_runs,
@@ -187,7 +189,13 @@ impl<T: Real> Fluid<T> {
             pool,
             path: KernelPath::detect_for::<T>(),
             steps: 0,
-        })
+        }
+        .with_second_buffer_if_needed())
+    }
+
+    fn with_second_buffer_if_needed(mut self) -> Self {
+        self.ensure_second_buffer();
+        self
     }
 
     /// The kernel implementation in use (detected at construction: the fastest this CPU has).
@@ -211,6 +219,7 @@ impl<T: Real> Fluid<T> {
             return Err(FluidError::UnsupportedKernel(path.name()));
         }
         self.path = path;
+        self.ensure_second_buffer();
         Ok(())
     }
 
@@ -219,6 +228,21 @@ impl<T: Real> Fluid<T> {
     /// that compare the two.
     pub fn set_in_place(&mut self, on: bool) {
         self.in_place = on;
+        self.ensure_second_buffer();
+    }
+
+    /// Allocates the second population buffer if the settings need the two-buffer sweep (not
+    /// in a step: steps do not allocate).
+    fn ensure_second_buffer(&mut self) {
+        if !self.sweeps_in_place() && self.f_next.len() != self.f.len() {
+            self.f_next = PopulationBuffer::zeros(self.f.len());
+        }
+    }
+
+    /// Bytes held by the population buffers: one buffer when every step sweeps in place,
+    /// two once a setting has needed the two-buffer sweep.
+    pub fn population_bytes(&self) -> usize {
+        (self.f.len() + self.f_next.len()) * std::mem::size_of::<T>()
     }
 
     /// Whether steps sweep in place (one buffer) with the current settings.
@@ -518,6 +542,7 @@ impl<T: Real> Fluid<T> {
             return sweep_in_place::<T, C, CONTRAST>(&ctx, bufs);
         }
         let g = ctx.grid;
+        assert_eq!(bufs.f_next.len(), bufs.f.len(), "the second buffer is allocated with the setting that needs it");
         let src = &bufs.f[..];
         let row =
             |y: usize, out: &mut [T]| -> f64 { ctx.row::<C, CONTRAST>(y, source_runs(g, src, &ctx.links[y]), out) };
@@ -912,6 +937,43 @@ mod tests {
         let grid = Grid { nx: 12, ny: 7 };
         let links: Vec<[Link; Q]> = (0..grid.ny).map(|y| boundary.row_links(&grid, y)).collect();
         (0..Q).filter(|q| saved_runs(&links)[y][*q]).collect()
+    }
+
+    fn channel(threads: usize) -> Fluid<f64> {
+        let cfg = FluidConfig {
+            nx: 20,
+            ny: 10,
+            boundary: Boundary::Channel { lat_u_wall: 0.01 },
+            collision: CollisionKind::Trt { magic: 0.1875 },
+            tau_out: 1.0,
+            tau_in: 1.0,
+            lat_body_force: [0.0, 0.0],
+            threads,
+        };
+        Fluid::new(cfg).unwrap()
+    }
+
+    /// One thread holds one population buffer; the second is allocated by the settings that
+    /// sweep with two (several threads, the reference path, `set_in_place(false)`), before any
+    /// step, and each of them then steps.
+    #[test]
+    fn a_one_thread_fluid_holds_one_population_buffer() {
+        let one = 9 * 20 * 10 * 8;
+        let mut f = channel(1);
+        assert_eq!((f.population_bytes(), f.in_place()), (one, true));
+        f.step();
+        assert_eq!(f.population_bytes(), one);
+        f.set_in_place(false);
+        assert_eq!((f.population_bytes(), f.in_place()), (2 * one, false));
+        f.step();
+        let mut r = channel(1);
+        r.set_kernel_path(KernelPath::Reference).unwrap();
+        assert_eq!((r.population_bytes(), r.in_place()), (2 * one, false));
+        r.step();
+        let mut t = channel(2);
+        assert_eq!((t.population_bytes(), t.in_place()), (2 * one, false));
+        t.step();
+        assert!(f.all_finite() && r.all_finite() && t.all_finite());
     }
 
     /// The one-buffer sweep saves of a row exactly the runs read once it is being overwritten:
