@@ -67,13 +67,19 @@ fn check<T: Real + PartialEq>() {
     // exactly one (LANES + 2); 9, 5, 2: too narrow for a pack (all columns wrapped). In y — a
     // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
     // seam), of 3 (the fewest the in-place sweep takes: every row's neighbours are the seam
-    // rows) and of 2 (the two-buffer sweep, also when in place is asked for).
+    // rows) and of 2 (the two-buffer sweep, also when in place is asked for); a channel of 3
+    // (two wall rows around one). The short grids only with packs in x (nx ≥ 10): the narrow
+    // ones add no row handling the 23-row grids do not test.
     let mut scenes = Vec::new();
     for nx in [200usize, 17, 10, 9, 5, 2] {
-        for (ny, boundary) in
-            [(23, channel), (23, Boundary::PeriodicBox), (3, Boundary::PeriodicBox), (2, Boundary::PeriodicBox)]
-        {
-            if nx < 10 && boundary == Boundary::PeriodicBox && ny != 23 {
+        for (ny, boundary) in [
+            (23, channel),
+            (23, Boundary::PeriodicBox),
+            (3, Boundary::PeriodicBox),
+            (2, Boundary::PeriodicBox),
+            (3, channel),
+        ] {
+            if nx < 10 && ny != 23 {
                 continue;
             }
             scenes.push(Scene { nx, ny, boundary, in_place: true });
