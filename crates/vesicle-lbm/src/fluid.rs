@@ -170,7 +170,7 @@ impl<T: Real> Fluid<T> {
         let grid = Grid { nx, ny };
         let links: Vec<[Link; Q]> = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
         let save_runs = saved_runs(&links);
-        Ok(Fluid {
+        let mut fluid = Fluid {
             grid,
             cfg,
             f: PopulationBuffer::zeros(grid.populations_len()),
@@ -189,13 +189,9 @@ impl<T: Real> Fluid<T> {
             pool,
             path: KernelPath::detect_for::<T>(),
             steps: 0,
-        }
-        .with_second_buffer_if_needed())
-    }
-
-    fn with_second_buffer_if_needed(mut self) -> Self {
-        self.ensure_second_buffer();
-        self
+        };
+        fluid.ensure_second_buffer();
+        Ok(fluid)
     }
 
     /// The kernel implementation in use (detected at construction: the fastest this CPU has).
