@@ -8,7 +8,7 @@ use crate::collision::bgk::Bgk;
 use crate::collision::equilibrium::{equilibrium_shifted, moments};
 use crate::collision::trt::Trt;
 use crate::collision::{Collide, CollisionKind, Rates};
-use crate::field::Grid;
+use crate::field::{Grid, RowRing};
 use crate::forcing::ForceField;
 use crate::kernel::{dispatch, source_runs, KernelPath, RowInputs};
 use crate::lattice::d2q9::{CX, CY, Q, W};
@@ -107,15 +107,18 @@ impl WallStress {
 pub struct Fluid<T: Real> {
     grid: Grid,
     cfg: FluidConfig,
-    /// Post-collision populations f*(t) (shifted), and the buffer the next step writes.
+    /// Post-collision populations f*(t) (shifted), row y in slot `ring.slot(y)`, and the
+    /// buffer the next step writes.
     f: PopulationBuffer<T>,
     /// Empty while every step sweeps in place (`ensure_second_buffer` allocates it when a
     /// setting needs the two-buffer sweep), so that a one-thread run holds one buffer.
     f_next: PopulationBuffer<T>,
     /// Whether a one-thread fast sweep overwrites `f` in place (`sweep_in_place`; default),
-    /// the three saved rows it needs (row 0, row y − 1, row y), and per row which of its runs
-    /// are read after (or while) the row is overwritten, so must be saved (`saved_runs`).
+    /// where its rows are (`RowRing`), the saved copy of row 0 it needs in a periodic box,
+    /// and per row which of its runs are read after the row's slot is overwritten, so must be
+    /// saved (`saved_runs`).
     in_place: bool,
+    ring: RowRing,
     row_copies: Vec<T>,
     save_runs: Vec<[bool; Q]>,
     links: Vec<[Link; Q]>,
@@ -170,13 +173,15 @@ impl<T: Real> Fluid<T> {
         let grid = Grid { nx, ny };
         let links: Vec<[Link; Q]> = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
         let save_runs = saved_runs(&links);
+        let ring = RowRing::new(&grid);
         let mut fluid = Fluid {
             grid,
             cfg,
-            f: PopulationBuffer::zeros(grid.populations_len()),
+            f: PopulationBuffer::zeros(ring.buffer_len(&grid)),
             f_next: PopulationBuffer::zeros(0),
             in_place: true,
-            row_copies: vec![T::ZERO; 3 * grid.row_len()],
+            ring,
+            row_copies: vec![T::ZERO; grid.row_len()],
             save_runs,
             links,
             rates_out: Rates::new(cfg.collision, cfg.tau_out),
@@ -235,8 +240,8 @@ impl<T: Real> Fluid<T> {
         }
     }
 
-    /// Bytes held by the population buffers: one buffer when every step sweeps in place,
-    /// two once a setting has needed the two-buffer sweep.
+    /// Bytes held by the population buffers: one buffer (ny + 2 rows, `RowRing`) when every
+    /// step sweeps in place, two once a setting has needed the two-buffer sweep.
     pub fn population_bytes(&self) -> usize {
         (self.f.len() + self.f_next.len()) * std::mem::size_of::<T>()
     }
@@ -399,7 +404,7 @@ impl<T: Real> Fluid<T> {
         // interior columns, whose reads never wrap.
         let run = |q: usize| {
             let l = links[q];
-            let start = ((l.src_y * Q + l.src_q) * nx + lo) as isize - l.dx as isize;
+            let start = self.grid.idx_in_slot(l.src_q, lo, self.ring.slot(l.src_y)) as isize - l.dx as isize;
             (&self.f[start as usize..][..n], T::from_f64(l.add).to_f64())
         };
         let mut runs: [&[T]; Q] = [&[]; Q];
@@ -430,15 +435,36 @@ impl<T: Real> Fluid<T> {
         }
     }
 
-    /// Post-collision populations (shifted), indexed by `Grid::idx` (for checkpoints and tests).
-    pub fn populations(&self) -> &[T] {
-        &self.f
+    /// Post-collision populations (shifted) in the canonical layout `Grid::idx`, whatever
+    /// slots the rows are in (for checkpoints and tests; allocates).
+    pub fn populations(&self) -> Vec<T> {
+        let mut out = Vec::with_capacity(self.grid.populations_len());
+        for y in 0..self.grid.ny {
+            out.extend_from_slice(self.row(y));
+        }
+        out
     }
 
-    /// Replaces the populations (a checkpoint being restored). Lengths must match.
+    /// Replaces the populations (a checkpoint being restored), given in the canonical layout.
+    /// Lengths must match.
     pub fn set_populations(&mut self, f: &[T], steps: u64) {
-        self.f.copy_from_slice(f);
+        assert_eq!(f.len(), self.grid.populations_len());
+        self.ring.shift = 0;
+        self.f[..f.len()].copy_from_slice(f);
         self.steps = steps;
+    }
+
+    /// The 9 runs of row y, wherever its slot is.
+    fn row(&self, y: usize) -> &[T] {
+        let rl = self.grid.row_len();
+        let s = self.ring.slot(y);
+        &self.f[s * rl..(s + 1) * rl]
+    }
+
+    /// Index in `f` of population q at node (x, y).
+    #[inline(always)]
+    fn at(&self, q: usize, x: usize, y: usize) -> usize {
+        self.grid.idx_in_slot(q, x, self.ring.slot(y))
     }
 
     /// Sets every node from `init` (equilibrium plus the Chapman–Enskog non-equilibrium part
@@ -452,7 +478,8 @@ impl<T: Real> Fluid<T> {
                 let tau = self.tau_at(x, y);
                 let h = pre_collision_state(&n, tau);
                 for (q, hq) in h.iter().enumerate() {
-                    self.f[g.idx(q, x, y)] = T::from_f64(*hq);
+                    let i = self.at(q, x, y);
+                    self.f[i] = T::from_f64(*hq);
                 }
             }
         }
@@ -500,12 +527,13 @@ impl<T: Real> Fluid<T> {
         let (bx, by) = (self.cfg.lat_body_force[0], self.cfg.lat_body_force[1]);
         for y in 0..g.ny {
             for x in 0..g.nx {
-                let mut h: [T; Q] = std::array::from_fn(|q| self.f[g.idx(q, x, y)]);
+                let mut h: [T; Q] = std::array::from_fn(|q| self.f[self.at(q, x, y)]);
                 let (fx, fy) = self.force.get(x, y);
                 let r = if self.inside[g.cell(x, y)] != 0 { &self.rates_in } else { &self.rates_out };
                 C::collide::<T, true>(&mut h, T::from_f64(fx + bx), T::from_f64(fy + by), r);
                 for (q, hq) in h.iter().enumerate() {
-                    self.f[g.idx(q, x, y)] = *hq;
+                    let i = self.at(q, x, y);
+                    self.f[i] = *hq;
                 }
             }
         }
@@ -525,10 +553,9 @@ impl<T: Real> Fluid<T> {
     }
 
     /// Whether this step overwrites `f` row by row (`sweep_in_place`) instead of writing
-    /// `f_next`: one thread, a fast kernel path, and at least 3 rows (so that the rows
-    /// y − 1, y, y + 1 a row pulls from are distinct).
+    /// `f_next`: one thread and a fast kernel path.
     fn sweeps_in_place(&self) -> bool {
-        self.in_place && self.pool.is_none() && self.path != KernelPath::Reference && self.grid.ny >= 3
+        self.in_place && self.pool.is_none() && self.path != KernelPath::Reference
     }
 
     fn sweep<C: Collide, const CONTRAST: bool>(&mut self) {
@@ -539,6 +566,13 @@ impl<T: Real> Fluid<T> {
         }
         let g = ctx.grid;
         assert_eq!(bufs.f_next.len(), bufs.f.len(), "the second buffer is allocated with the setting that needs it");
+        if bufs.ring.shift != 0 {
+            // The first two-buffer step after one-buffer steps (a setting changed): rows back
+            // to the canonical slots, which the two-buffer sweep reads and writes. A rotation
+            // in place, no allocation.
+            bufs.f.rotate_left(bufs.ring.shift * g.row_len());
+            bufs.ring.shift = 0;
+        }
         let src = &bufs.f[..];
         let row =
             |y: usize, out: &mut [T]| -> f64 { ctx.row::<C, CONTRAST>(y, source_runs(g, src, &ctx.links[y]), out) };
@@ -568,6 +602,7 @@ impl<T: Real> Fluid<T> {
             cfg,
             f,
             f_next,
+            ring,
             row_copies,
             save_runs,
             links,
@@ -594,7 +629,7 @@ impl<T: Real> Fluid<T> {
                 body: (T::from_f64(cfg.lat_body_force[0]), T::from_f64(cfg.lat_body_force[1])),
                 has_body: cfg.lat_body_force != [0.0, 0.0],
             },
-            SweepBuffers { f, f_next, row_copies, save_runs, row_momentum, pool: pool.as_ref() },
+            SweepBuffers { f, f_next, ring, row_copies, save_runs, row_momentum, pool: pool.as_ref() },
         )
     }
 
@@ -621,7 +656,7 @@ impl<T: Real> Fluid<T> {
         for q in 0..Q {
             let l = links[q];
             let xs = g.wrap_x_near(x as i64 - l.dx as i64);
-            h[q] = self.f[g.idx(l.src_q, xs, l.src_y)].to_f64() + T::from_f64(l.add).to_f64();
+            h[q] = self.f[self.at(l.src_q, xs, l.src_y)].to_f64() + T::from_f64(l.add).to_f64();
         }
         h
     }
@@ -661,7 +696,9 @@ impl<T: Real> Fluid<T> {
     /// Total mass Σ ρ (post-collision and pre-collision totals are equal: collision conserves
     /// mass and streaming with bounce-back only moves it).
     pub fn total_mass(&self) -> f64 {
-        self.cells_f64() + self.f.iter().map(|v| v.to_f64()).sum::<f64>()
+        // Rows in ascending y, as in the canonical layout: the same sum to the bit wherever
+        // the rows are stored.
+        self.cells_f64() + (0..self.grid.ny).flat_map(|y| self.row(y).iter()).map(|v| v.to_f64()).sum::<f64>()
     }
 
     fn cells_f64(&self) -> f64 {
@@ -711,7 +748,7 @@ impl<T: Real> Fluid<T> {
 
     /// Whether every stored population is finite.
     pub fn all_finite(&self) -> bool {
-        self.f.iter().all(|v| v.is_finite())
+        (0..self.grid.ny).all(|y| self.row(y).iter().all(|v| v.is_finite()))
     }
 }
 
@@ -800,6 +837,7 @@ struct SweepContext<'a, T: Real> {
 struct SweepBuffers<'a, T: Real> {
     f: &'a mut PopulationBuffer<T>,
     f_next: &'a mut PopulationBuffer<T>,
+    ring: &'a mut RowRing,
     row_copies: &'a mut [T],
     save_runs: &'a [[bool; Q]],
     row_momentum: &'a mut [f64],
@@ -846,83 +884,72 @@ impl<T: Real> SweepContext<'_, T> {
     }
 }
 
-/// Which runs of each row the one-buffer sweep must save before it overwrites the row: those
-/// read by a row swept at the same time or later (in ascending y) — the row itself (c_y = 0,
-/// and every bounce-back link of a wall row), the row above it (c_y = +1), and in a periodic
-/// box the last row reading row 0 across the seam. The runs a row pulls from the rows not yet
-/// swept are read where they are. In a periodic box 6 of the 9 runs of a row are saved (0, 1,
-/// 3 for the row itself, 2, 5, 6 for the next), not all 9: the copies were 16 % of a coupled
-/// f32 step's samples when every run was copied (perf, eighth session).
+/// Which runs of each row the one-buffer sweep must save before the row's slot is overwritten
+/// (by the new row two above it, `RowRing`): those read by a row swept later still, two or
+/// more rows above. Only the last row of a periodic box reads so far (row 0, across the seam,
+/// its c_y = −1 runs 4, 7, 8); every other link pulls from the rows y − 1, y, y + 1.
 fn saved_runs(links: &[[Link; Q]]) -> Vec<[bool; Q]> {
     let mut save = vec![[false; Q]; links.len()];
     for (y, row) in links.iter().enumerate() {
         for l in row {
-            if l.src_y <= y {
+            if l.src_y + RowRing::SPARE <= y {
                 save[l.src_y][l.src_q] = true;
             }
         }
     }
+    assert!(save[1..].iter().all(|r| !r.contains(&true)), "only row 0 is read after its slot is reused");
     save
 }
 
-/// The update of the two-buffer sweep with one population buffer: row y is written over its
-/// own old values, in ascending y. A row pulls from the old rows y − 1, y and y + 1 only. Row
-/// y + 1 is still old in place; before row y is overwritten, the runs of it that row y itself
-/// and row y + 1 read are copied into a row buffer (`cur`), and the copy of row y − 1 made one
-/// row earlier (`prev`) serves as the lower neighbour. The last row of a periodic box pulls
-/// from row 0, whose saved runs are kept from the start (`first`); row 0 pulls from row
-/// ny − 1, not yet overwritten. Which runs are saved: `saved_runs`. The kernel reads the same
-/// values as from the other buffer, so the bits are the same (`tests/kernel_equivalence.rs`,
-/// where the reference path sweeps with two buffers). Why: the working set halves (one
-/// population buffer instead of two, plus three rows), so an f32 200² grid fits a 2 MiB L2
-/// cache (docs/performance.md, eighth session). Needs ny ≥ 3, so that y − 1, y and y + 1 are
-/// three different rows.
+/// The step with one population buffer, rows in ascending y. A row pulls from the old rows
+/// y − 1, y and y + 1 only (and across the seam of a periodic box). The new row y goes into
+/// the slot of the old row y − 2 (`RowRing::slot_of_new`; rows 0 and 1 into the two spare
+/// slots), which every row still to be swept has done reading: the row y − 1 was the last to
+/// read it. So no row is copied, except in a periodic box the runs of row 0 that the last
+/// row pulls across the seam (`saved_runs`, copied once per step into `first`, since row 2
+/// overwrites row 0's slot). The kernel reads the same values as from the other buffer, so
+/// the bits are the same (`tests/kernel_equivalence.rs`, where the reference path sweeps
+/// with two buffers). Why one buffer: the working set halves, so an f32 200² grid fits a
+/// 2 MiB L2 cache; why the ring: the earlier one-buffer sweep wrote each row over its own old
+/// values and first copied the runs still to be read into row buffers, and those copies were
+/// 22 % of a coupled f64 step's samples (docs/performance.md, ninth session).
 fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<'_, T>, bufs: SweepBuffers<'_, T>) {
     let g = ctx.grid;
     let (ny, nx, rl) = (g.ny, g.nx, g.row_len());
+    let ring = *bufs.ring;
     let f = &mut bufs.f[..];
-    // Neighbouring saved runs are one contiguous copy (0–3 and 5–6 in the interior): two
-    // copies instead of six made a coupled f64 step 2–5 % faster (path_ab, eighth session).
-    let save = |to: &mut [T], from: &[T], runs: &[bool; Q]| {
-        let mut q = 0;
-        while q < Q {
-            if runs[q] {
-                let mut end = q + 1;
-                while end < Q && runs[end] {
-                    end += 1;
-                }
-                to[q * nx..end * nx].copy_from_slice(&from[q * nx..end * nx]);
-                q = end;
-            } else {
-                q += 1;
-            }
+    let first = &mut bufs.row_copies[..rl];
+    if bufs.save_runs[0].contains(&true) {
+        let s0 = ring.slot(0) * rl;
+        for q in (0..Q).filter(|&q| bufs.save_runs[0][q]) {
+            first[q * nx..(q + 1) * nx].copy_from_slice(&f[s0 + q * nx..s0 + (q + 1) * nx]);
         }
-    };
-    let (first, rest) = bufs.row_copies.split_at_mut(rl);
-    let (mut prev, mut cur) = rest.split_at_mut(rl);
-    save(first, &f[..rl], &bufs.save_runs[0]);
+    }
+    let first = &*first;
     for y in 0..ny {
-        save(cur, &f[y * rl..(y + 1) * rl], &bufs.save_runs[y]);
-        let (lo, hi) = f.split_at_mut((y + 1) * rl);
+        let d = ring.slot_of_new(y);
+        let (below, rest) = f.split_at_mut(d * rl);
+        let (out, above) = rest.split_at_mut(rl);
         let mut runs: [&[T]; Q] = [&first[..0]; Q];
         for (q, run) in runs.iter_mut().enumerate() {
             let l = ctx.links[y][q];
-            let row: &[T] = if l.src_y == y {
-                cur
-            } else if l.src_y > y {
-                // Not swept yet: row y + 1, or row ny − 1 for row 0 of a periodic box.
-                &hi[(l.src_y - y - 1) * rl..(l.src_y - y) * rl]
-            } else if l.src_y + 1 == y {
-                prev
-            } else {
-                // The last row of a periodic box, pulling from row 0.
+            let row: &[T] = if l.src_y + RowRing::SPARE <= y {
+                // Row 0 for the last row of a periodic box: its slot holds the new row 2.
                 first
+            } else {
+                let s = ring.slot(l.src_y);
+                assert_ne!(s, d, "a row still to be read is never overwritten");
+                if s < d {
+                    &below[s * rl..(s + 1) * rl]
+                } else {
+                    &above[(s - d - 1) * rl..(s - d) * rl]
+                }
             };
             *run = &row[l.src_q * nx..(l.src_q + 1) * nx];
         }
-        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, runs, &mut lo[y * rl..]);
-        std::mem::swap(&mut prev, &mut cur);
+        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, runs, out);
     }
+    bufs.ring.advance();
 }
 
 #[cfg(test)]
@@ -954,7 +981,8 @@ mod tests {
     /// step, and each of them then steps.
     #[test]
     fn a_one_thread_fluid_holds_one_population_buffer() {
-        let one = 9 * 20 * 10 * 8;
+        // 10 rows and the ring's 2 spare slots (`RowRing`).
+        let one = 9 * 20 * (10 + 2) * 8;
         let mut f = channel(1);
         assert_eq!((f.population_bytes(), f.in_place()), (one, true));
         f.step();
@@ -972,26 +1000,21 @@ mod tests {
         assert!(f.all_finite() && r.all_finite() && t.all_finite());
     }
 
-    /// The one-buffer sweep saves of a row exactly the runs read once it is being overwritten:
-    /// its own c_y = 0 runs (0, 1, 3) and the c_y = +1 runs the next row pulls (2, 5, 6); row 0
-    /// of a periodic box all 9 (the last row pulls its c_y = −1 runs 4, 7, 8 across the seam);
-    /// the last row of a periodic box only 0, 1, 3 (row 0 has pulled from it already); a
-    /// bottom wall row all 9 (its bounce-back links read its 4, 7, 8 too); a top
-    /// wall row its own 0, 1, 3 and the 2, 5, 6 its bounce-back links read (D2Q9 numbering of
-    /// `lattice::d2q9`).
+    /// The one-buffer sweep saves of a row exactly the runs read after the new row two above
+    /// it took its slot: in a periodic box the c_y = −1 runs 4, 7, 8 of row 0, which the last
+    /// row pulls across the seam; nothing of any other row, and nothing in a channel (whose
+    /// bounce-back links read the wall row itself). D2Q9 numbering of `lattice::d2q9`.
     #[test]
     fn the_in_place_sweep_saves_the_runs_read_after_they_are_overwritten() {
-        assert_eq!((CX[5], CY[5], CX[6], CY[6]), (1, 1, -1, 1), "numbering assumed above");
+        assert_eq!((CY[4], CY[7], CY[8]), (-1, -1, -1), "numbering assumed above");
         let periodic = Boundary::PeriodicBox;
         let channel = Boundary::Channel { lat_u_wall: 0.01 };
-        assert_eq!(saved(periodic, 0), (0..Q).collect::<Vec<_>>());
-        for y in [1, 3] {
-            assert_eq!(saved(periodic, y), [0, 1, 2, 3, 5, 6], "periodic row {y}");
+        assert_eq!(saved(periodic, 0), [4, 7, 8]);
+        for y in 1..7 {
+            assert_eq!(saved(periodic, y), [] as [usize; 0], "periodic row {y}");
         }
-        // Row 0, which pulls from the last row, was swept before it.
-        assert_eq!(saved(periodic, 6), [0, 1, 3]);
-        assert_eq!(saved(channel, 0), (0..Q).collect::<Vec<_>>());
-        assert_eq!(saved(channel, 3), [0, 1, 2, 3, 5, 6]);
-        assert_eq!(saved(channel, 6), [0, 1, 2, 3, 5, 6]);
+        for y in 0..7 {
+            assert_eq!(saved(channel, y), [] as [usize; 0], "channel row {y}");
+        }
     }
 }

@@ -1,10 +1,21 @@
 //! Every fast kernel path equals the reference node-by-node path cell by cell, to the last bit
 //! (waLBerla's SweepEquivalenceTest idea): f64 and f32, TRT and BGK, with walls, a body force,
 //! a force field on parts of some rows, and a two-viscosity region; in a channel and in a
-//! periodic box, with the one-buffer (in-place) sweep and the two-buffer one (the reference
-//! path always sweeps with two buffers).
+//! periodic box, with the one-buffer (in-place) sweep, the two-buffer one, and one-buffer steps
+//! followed by two-buffer ones (the rows moved back to their canonical slots in between); the
+//! reference path always sweeps with two buffers.
 use vesicle_lbm::precision::Real;
 use vesicle_lbm::{Boundary, CollisionKind, Fluid, FluidConfig, KernelPath, NodeInit};
+
+/// Which sweep the fast paths take.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Sweep {
+    OneBuffer,
+    TwoBuffers,
+    /// 21 one-buffer steps (an odd number, so the rows are off their canonical slots, unless
+    /// the ring has a multiple of 21 slots), then two-buffer ones.
+    OneThenTwo,
+}
 
 /// One scene: the grid, walls or not, and which sweep the fast paths take.
 #[derive(Clone, Copy, Debug)]
@@ -12,11 +23,11 @@ struct Scene {
     nx: usize,
     ny: usize,
     boundary: Boundary,
-    in_place: bool,
+    sweep: Sweep,
 }
 
 fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: bool) -> Option<Vec<T>> {
-    let Scene { nx, ny, boundary, in_place } = sc;
+    let Scene { nx, ny, boundary, sweep } = sc;
     let cfg = FluidConfig {
         nx,
         ny,
@@ -31,9 +42,9 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
     };
     let mut f = Fluid::<T>::new(cfg).unwrap();
     f.set_kernel_path(path).ok()?;
-    f.set_in_place(in_place);
-    // The sweep asked for is the one taken (one thread, at least 3 rows, a fast path).
-    assert_eq!(f.in_place(), in_place && path != KernelPath::Reference && ny >= 3);
+    f.set_in_place(sweep != Sweep::TwoBuffers);
+    // The sweep asked for is the one taken (one thread, a fast path).
+    assert_eq!(f.in_place(), sweep != Sweep::TwoBuffers && path != KernelPath::Reference);
     let g = f.grid();
     for y in (6..15).filter(|y| *y < ny) {
         for x in 3..(nx / 2) {
@@ -47,6 +58,9 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
         grad: [[0.0; 2]; 2],
     });
     for step in 0..40 {
+        if step == 21 && sweep == Sweep::OneThenTwo {
+            f.set_in_place(false);
+        }
         f.force_mut().clear();
         // Forced rows are forced only in places (as near a membrane): some packs of them have
         // no force and take the force-free collision inside a forced row (x % 13 == 5 puts
@@ -66,10 +80,11 @@ fn check<T: Real + PartialEq>() {
     // In x — 200: many packs and an overlapping last one; 17: two overlapping packs; 10:
     // exactly one (LANES + 2); 9, 5, 2: too narrow for a pack (all columns wrapped). In y — a
     // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
-    // seam), of 3 (the fewest the in-place sweep takes: every row's neighbours are the seam
-    // rows) and of 2 (the two-buffer sweep, also when in place is asked for); a channel of 3
-    // (two wall rows around one). The short grids only with packs in x (nx ≥ 10): the narrow
-    // ones add no row handling the 23-row grids do not test.
+    // seam), of 3 (row 2 overwrites row 0, which it then reads across the seam from the
+    // saved copy), of 2 and of 1 (every neighbour a seam row, nothing overwritten that is
+    // still read); a channel of 3 (two wall rows around one) and of 2 (the fewest). The short
+    // grids only with packs in x (nx ≥ 10): the narrow ones add no row handling the 23-row
+    // grids do not test.
     let mut scenes = Vec::new();
     for nx in [200usize, 17, 10, 9, 5, 2] {
         for (ny, boundary) in [
@@ -77,12 +92,14 @@ fn check<T: Real + PartialEq>() {
             (23, Boundary::PeriodicBox),
             (3, Boundary::PeriodicBox),
             (2, Boundary::PeriodicBox),
+            (1, Boundary::PeriodicBox),
             (3, channel),
+            (2, channel),
         ] {
             if nx < 10 && ny != 23 {
                 continue;
             }
-            scenes.push(Scene { nx, ny, boundary, in_place: true });
+            scenes.push(Scene { nx, ny, boundary, sweep: Sweep::OneBuffer });
         }
     }
     for collision in [CollisionKind::Trt { magic: 3.0 / 16.0 }, CollisionKind::Bgk] {
@@ -90,8 +107,8 @@ fn check<T: Real + PartialEq>() {
             for body in [true, false] {
                 let reference = run::<T>(KernelPath::Reference, collision, *sc, body).unwrap();
                 for path in [KernelPath::Portable, KernelPath::Avx2, KernelPath::Avx512] {
-                    for in_place in [true, false] {
-                        let sc = Scene { in_place, ..*sc };
+                    for sweep in [Sweep::OneBuffer, Sweep::TwoBuffers, Sweep::OneThenTwo] {
+                        let sc = Scene { sweep, ..*sc };
                         let Some(fast) = run::<T>(path, collision, sc, body) else { continue };
                         let diff = reference.iter().zip(&fast).position(|(a, b)| a != b);
                         assert!(
