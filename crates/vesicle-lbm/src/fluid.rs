@@ -574,8 +574,11 @@ impl<T: Real> Fluid<T> {
             bufs.ring.shift = 0;
         }
         let src = &bufs.f[..];
-        let row =
-            |y: usize, out: &mut [T]| -> f64 { ctx.row::<C, CONTRAST>(y, source_runs(g, src, &ctx.links[y]), out) };
+        let row = |y: usize, out: &mut [T]| -> f64 {
+            let mut inp = ctx.row_inputs(y, &src[..0]);
+            inp.runs = source_runs(g, src, &ctx.links[y]);
+            ctx.row::<C, CONTRAST>(y, &inp, out)
+        };
         match bufs.pool {
             None => {
                 for (y, (out, p)) in
@@ -845,15 +848,15 @@ struct SweepBuffers<'a, T: Real> {
 }
 
 impl<T: Real> SweepContext<'_, T> {
-    /// Row y through the kernel, from the given source runs into `out` (its 9·nx
-    /// populations), with the per-row fast paths; returns the row's wall momentum.
+    /// The inputs of row y, with empty source runs for the caller to fill in place (a filled
+    /// array moved into the struct was a `memcpy` call per row, 0.9 % of a coupled f32 step).
     #[inline(always)]
-    fn row<C: Collide, const CONTRAST: bool>(&self, y: usize, runs: [&[T]; Q], out: &mut [T]) -> f64 {
+    fn row_inputs<'b>(&'b self, y: usize, empty: &'b [T]) -> RowInputs<'b, T> {
         let g = self.grid;
         let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
-        let inp = RowInputs {
+        RowInputs {
             grid: g,
-            runs,
+            runs: [empty; Q],
             links: &self.links[y],
             inside: &self.inside[cells.clone()],
             fx: &self.force.fx[cells.clone()],
@@ -861,7 +864,14 @@ impl<T: Real> SweepContext<'_, T> {
             body: self.body,
             rates_out: self.rates_out,
             rates_in: self.rates_in,
-        };
+        }
+    }
+
+    /// Row y through the kernel, from `inp` (`row_inputs` with the source runs filled in) into
+    /// `out` (its 9·nx populations), with the per-row fast paths; returns the row's wall
+    /// momentum.
+    #[inline(always)]
+    fn row<C: Collide, const CONTRAST: bool>(&self, y: usize, inp: &RowInputs<'_, T>, out: &mut [T]) -> f64 {
         // Rows without a flag take the uniform-τ kernel: with no flag set the flagged one
         // selects the outside rates everywhere, so the bits are the same, but the hoisted
         // rates make it faster (the flagged kernel was 70 % of a one-vesicle step's time,
@@ -876,10 +886,10 @@ impl<T: Real> SweepContext<'_, T> {
         };
         let path = self.path;
         match (forced, flagged) {
-            (true, true) => dispatch::<T, C, true, true>(path, &inp, out),
-            (true, false) => dispatch::<T, C, true, false>(path, &inp, out),
-            (false, true) => dispatch::<T, C, false, true>(path, &inp, out),
-            (false, false) => dispatch::<T, C, false, false>(path, &inp, out),
+            (true, true) => dispatch::<T, C, true, true>(path, inp, out),
+            (true, false) => dispatch::<T, C, true, false>(path, inp, out),
+            (false, true) => dispatch::<T, C, false, true>(path, inp, out),
+            (false, false) => dispatch::<T, C, false, false>(path, inp, out),
         }
     }
 }
@@ -926,28 +936,27 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
         }
     }
     let first = &*first;
+    assert_eq!(f.len(), ring.slots * rl);
+    let base = f.as_mut_ptr();
     for y in 0..ny {
         let d = ring.slot_of_new(y);
-        let (below, rest) = f.split_at_mut(d * rl);
-        let (out, above) = rest.split_at_mut(rl);
-        let mut runs: [&[T]; Q] = [&first[..0]; Q];
-        for (q, run) in runs.iter_mut().enumerate() {
-            let l = ctx.links[y][q];
-            let row: &[T] = if l.src_y + RowRing::SPARE <= y {
+        // SAFETY: slot d is inside `f` (d < slots); the source runs below are other slots
+        // (asserted), so `out` aliases none of them. Raw pointers rather than `split_at_mut`
+        // and a branch per run: the row set-up was 3 % of a coupled f32 step.
+        let out = unsafe { std::slice::from_raw_parts_mut(base.add(d * rl), rl) };
+        let mut inp = ctx.row_inputs(y, &first[..0]);
+        for (run, l) in inp.runs.iter_mut().zip(&ctx.links[y]) {
+            *run = if l.src_y + RowRing::SPARE <= y {
                 // Row 0 for the last row of a periodic box: its slot holds the new row 2.
-                first
+                &first[l.src_q * nx..(l.src_q + 1) * nx]
             } else {
                 let s = ring.slot(l.src_y);
-                assert_ne!(s, d, "a row still to be read is never overwritten");
-                if s < d {
-                    &below[s * rl..(s + 1) * rl]
-                } else {
-                    &above[(s - d - 1) * rl..(s - d) * rl]
-                }
+                assert!(s != d && s < ring.slots, "a row still to be read is never overwritten");
+                // SAFETY: run src_q of slot s lies inside `f` and outside slot d.
+                unsafe { std::slice::from_raw_parts(base.add(s * rl + l.src_q * nx), nx) }
             };
-            *run = &row[l.src_q * nx..(l.src_q + 1) * nx];
         }
-        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, runs, out);
+        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, &inp, out);
     }
     bufs.ring.advance();
 }

@@ -29,7 +29,10 @@ impl Stencil {
 }
 
 /// The 2D stencil of a node at `pos`: x periodic, y wrapped (periodic box) or clipped and
-/// renormalised (channel).
+/// renormalised (channel). Inlined: as a call, its result was assembled on the stack field by
+/// field and then copied out with wider loads, which stalled on store forwarding (40 % of the
+/// function's samples, 4 % of a coupled f32 step; perf, ninth session).
+#[inline(always)]
 pub(crate) fn stencil(kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, pos: [f64; 2]) -> (Stencil, Stencil) {
     let (x0, wx, n) = kernel.weights(pos[0]);
     let mut sx = Stencil { idx: [0; 4], w: [0.0; 4], n };
