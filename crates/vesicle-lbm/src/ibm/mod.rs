@@ -29,13 +29,28 @@ impl Stencil {
 }
 
 /// The 2D stencil of a node at `pos`: x periodic, y wrapped (periodic box) or clipped and
-/// renormalised (channel). Inlined: as a call, its result was assembled on the stack field by
-/// field and then copied out with wider loads, which stalled on store forwarding (40 % of the
-/// function's samples, 4 % of a coupled f32 step; perf, ninth session).
-#[inline(always)]
+/// renormalised (channel).
 pub(crate) fn stencil(kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, pos: [f64; 2]) -> (Stencil, Stencil) {
+    let mut st = (Stencil::EMPTY, Stencil::EMPTY);
+    stencil_into(kernel, grid, boundary, pos, &mut st);
+    st
+}
+
+/// [`stencil`] written field by field into `out` (the coupled step's kept stencils). Returned
+/// by value, the pair was assembled on the stack field by field and then copied out with wider
+/// loads, which stalled on store forwarding: 40 % of the function's samples, 4 % of a coupled
+/// f32 step (perf, ninth session).
+#[inline(always)]
+pub(crate) fn stencil_into(
+    kernel: DeltaKernel,
+    grid: &Grid,
+    boundary: &Boundary,
+    pos: [f64; 2],
+    out: &mut (Stencil, Stencil),
+) {
     let (x0, wx, n) = kernel.weights(pos[0]);
-    let mut sx = Stencil { idx: [0; 4], w: [0.0; 4], n };
+    let sx = &mut out.0;
+    sx.n = n;
     // One integer division for the first column, not one per column (`wrap_x` is a
     // `rem_euclid`): the same indices.
     let first = grid.wrap_x(x0);
@@ -45,7 +60,8 @@ pub(crate) fn stencil(kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, pos
         sx.w[m] = wx[m];
     }
     let (y0, wy, n) = kernel.weights(pos[1]);
-    let mut sy = Stencil { idx: [0; 4], w: [0.0; 4], n: 0 };
+    let sy = &mut out.1;
+    sy.n = 0;
     match boundary {
         Boundary::PeriodicBox => {
             for m in 0..n {
@@ -72,5 +88,4 @@ pub(crate) fn stencil(kernel: DeltaKernel, grid: &Grid, boundary: &Boundary, pos
             }
         }
     }
-    (sx, sy)
 }

@@ -1,6 +1,6 @@
 //! Spreading node forces to the lattice: F(x) = Σ_k F_k W(x − X_k) (numerics.md §2.2). With
 //! Δx = 1 this is the force per cell, which Guo's scheme takes as the force density.
-use super::{stencil, DeltaKernel, Stencil};
+use super::{stencil, stencil_into, DeltaKernel, Stencil};
 use crate::boundary::Boundary;
 use crate::field::Grid;
 use crate::forcing::ForceField;
@@ -27,7 +27,7 @@ pub(crate) fn spread_keep<T: Real>(
     kept: &mut [(Stencil, Stencil)],
 ) {
     for ((p, f), k) in m.pos.iter().zip(&m.force).zip(kept.iter_mut()) {
-        *k = stencil(kernel, grid, boundary, *p);
+        stencil_into(kernel, grid, boundary, *p, k);
         let (sx, sy) = (&k.0, &k.1);
         if sx.n == 4 && sy.n == 4 {
             // The 4-point kernels away from the walls: fixed loops, checks hoisted.
