@@ -6,7 +6,9 @@ use crate::field::Grid;
 use crate::precision::Real;
 
 /// A per-node force density (force per cell, lattice units), with a per-row activity mask so
-/// that rows without force take the force-free kernel and clearing touches only used rows.
+/// that rows without force take the force-free kernel, and per row the columns written, so that
+/// clearing touches only those (a vesicle's stencils reach a quarter of a row at R0 = 20 in a
+/// 200-wide box; clearing whole rows was 1.35 % of a coupled f64 step, perf, ninth session).
 #[derive(Debug, Clone)]
 pub struct ForceField<T> {
     /// x component, indexed by `Grid::cell`.
@@ -15,6 +17,9 @@ pub struct ForceField<T> {
     pub(crate) fy: Vec<T>,
     /// Whether any node of the row may carry a force.
     pub(crate) active: Vec<bool>,
+    /// Per row, the first and last column written since the last `clear` (meaningful where
+    /// `active`).
+    cols: Vec<(usize, usize)>,
     grid: Grid,
 }
 
@@ -25,21 +30,31 @@ impl<T: Real> ForceField<T> {
             fx: vec![T::ZERO; grid.cells()],
             fy: vec![T::ZERO; grid.cells()],
             active: vec![false; grid.ny],
+            cols: vec![(usize::MAX, 0); grid.ny],
             grid,
         }
     }
 
-    /// Zeroes the rows that were used (no allocation).
+    /// Zeroes the columns that were written, row by row (no allocation).
     pub fn clear(&mut self) {
-        let nx = self.grid.nx;
         for y in 0..self.grid.ny {
             if self.active[y] {
-                let s = self.grid.cell(0, y);
-                self.fx[s..s + nx].fill(T::ZERO);
-                self.fy[s..s + nx].fill(T::ZERO);
+                let (lo, hi) = self.cols[y];
+                let cells = self.grid.cell(lo, y)..self.grid.cell(hi, y) + 1;
+                self.fx[cells.clone()].fill(T::ZERO);
+                self.fy[cells].fill(T::ZERO);
                 self.active[y] = false;
+                self.cols[y] = (usize::MAX, 0);
             }
         }
+    }
+
+    /// Records that columns lo ..= hi of row y are written.
+    #[inline(always)]
+    fn mark(&mut self, y: usize, lo: usize, hi: usize) {
+        let c = &mut self.cols[y];
+        *c = (c.0.min(lo), c.1.max(hi));
+        self.active[y] = true;
     }
 
     /// Adds a force to node (x, y) and marks its row active.
@@ -48,7 +63,7 @@ impl<T: Real> ForceField<T> {
         let c = self.grid.cell(x, y);
         self.fx[c] += T::from_f64(fx);
         self.fy[c] += T::from_f64(fy);
-        self.active[y] = true;
+        self.mark(y, x, x);
     }
 
     /// What sixteen [`add`](Self::add) calls do for a node with a full 4 × 4 stencil (columns
@@ -59,6 +74,9 @@ impl<T: Real> ForceField<T> {
     pub(crate) fn add_block(&mut self, xs: &[usize; 4], wx: &[f64; 4], ys: &[usize; 4], wy: &[f64; 4], f: &[f64; 2]) {
         let nx = self.grid.nx;
         assert!(xs.iter().all(|&x| x < nx));
+        // The columns' range: a stencil across the seam (…, nx − 1, 0, …) spans the whole row.
+        let lo = xs.iter().copied().fold(usize::MAX, usize::min);
+        let hi = xs.iter().copied().fold(0, usize::max);
         for b in 0..4 {
             let y = ys[b];
             let row = y * nx;
@@ -68,7 +86,7 @@ impl<T: Real> ForceField<T> {
                 rx[xs[a]] += T::from_f64(w * f[0]);
                 ry[xs[a]] += T::from_f64(w * f[1]);
             }
-            self.active[y] = true;
+            self.mark(y, lo, hi);
         }
     }
 
@@ -88,5 +106,31 @@ impl<T: Real> ForceField<T> {
         let sx = self.fx.iter().map(|v| v.to_f64()).sum();
         let sy = self.fy.iter().map(|v| v.to_f64()).sum();
         (sx, sy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `clear` zeroes every node written since the last clear, whether by `add` or by
+    /// `add_block`, also for stencils that wrap across the seam and on grids narrower than a
+    /// stencil, and leaves the rows inactive.
+    #[test]
+    fn clear_zeroes_every_written_node() {
+        for nx in [3usize, 4, 12] {
+            let g = Grid { nx, ny: 5 };
+            let mut f = ForceField::<f64>::new(g);
+            let w = [0.1, 0.4, 0.4, 0.1];
+            for first in 0..nx {
+                let xs: [usize; 4] = std::array::from_fn(|m| (first + m) % nx);
+                f.add_block(&xs, &w, &[0, 1, 2, 3], &w, &[1.0, -2.0]);
+                f.add((first + 5) % nx, 4, 0.5, 0.25);
+                assert!((0..5).all(|y| f.row_active(y)));
+                f.clear();
+                assert!(f.fx.iter().chain(&f.fy).all(|v| *v == 0.0), "nx {nx}, first column {first}");
+                assert!((0..5).all(|y| !f.row_active(y)));
+            }
+        }
     }
 }
