@@ -279,16 +279,17 @@ fn crowded<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: DeltaKernel)
 #[test]
 fn the_coupled_step_equals_its_reference_path_bit_for_bit() {
     // `step` culls the repulsion's node pairs, keeps the spreading stencils for the
-    // interpolation and prefills the velocities of each vesicle's box row by row;
-    // `step_reference` does none of that. 400 steps: the repulsion is active from the start
+    // interpolation and prefills the velocities of each vesicle's box row by row (inside the
+    // one-buffer sweep, or after the two-buffer one); `step_reference` does none of that. 400 steps: the repulsion is active from the start
     // (centres 11.5 apart for axes of about 2 × 6.1) and the vesicles move by a node gap.
     // Channel and periodic box (rows wrap), f64 and f32.
     // Peskin4 stencils are 4 × 4 (the fixed spreading and interpolation loops); peskin3's
     // are 3 × 3 (the general loops of the kept-stencil path).
-    same_as_reference::<f64>(false, DeltaKernel::Peskin4);
-    same_as_reference::<f64>(true, DeltaKernel::Peskin4);
-    same_as_reference::<f32>(false, DeltaKernel::Peskin4);
-    same_as_reference::<f64>(false, DeltaKernel::Peskin3);
+    same_as_reference::<f64>(false, DeltaKernel::Peskin4, true);
+    same_as_reference::<f64>(true, DeltaKernel::Peskin4, true);
+    same_as_reference::<f32>(false, DeltaKernel::Peskin4, true);
+    same_as_reference::<f64>(false, DeltaKernel::Peskin3, true);
+    same_as_reference::<f64>(true, DeltaKernel::Peskin4, false);
 }
 
 #[test]
@@ -310,8 +311,10 @@ fn the_mach_guard_s_max_speed_through_the_memo_equals_the_scalar_sweep() {
     check::<f32>(false);
 }
 
-fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: DeltaKernel) {
+fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: DeltaKernel, one_buffer: bool) {
     let (mut fast, mut slow) = (crowded::<T>(periodic, kernel), crowded::<T>(periodic, kernel));
+    fast.fluid_mut().set_in_place(one_buffer);
+    assert_eq!(fast.fluid().in_place(), one_buffer);
     for _ in 0..400 {
         let (a, b) = (fast.step(), slow.step_reference());
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
@@ -323,7 +326,10 @@ fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: De
         }
         v
     };
-    assert!(bits(&fast) == bits(&slow), "the fast step left its reference path (periodic: {periodic}, {kernel:?})");
+    assert!(
+        bits(&fast) == bits(&slow),
+        "the fast step left its reference path (periodic: {periodic}, {kernel:?}, one buffer: {one_buffer})"
+    );
     // And the repulsion did act: some nodes are closer than the cut-off to another vesicle.
     let ms = fast.membranes();
     let close = ms.iter().enumerate().any(|(i, a)| {
