@@ -6,6 +6,9 @@
 //! the inner loop over x reads and writes unit-stride runs for every direction (vectorisable).
 //! Scalar fields (flags, forces, velocities) are `cell(x, y) = y·nx + x`.
 //!
+//! The one-thread sweep keeps the rows in rotating slots (`RowRing`): row y then lives in
+//! slot `ring.slot(y)`, indexed by `idx_in_slot`; `idx` is the canonical layout (slot y).
+//!
 //! Nothing else in the crate does index arithmetic on these buffers.
 use crate::lattice::d2q9::Q;
 use std::ops::Range;

@@ -456,9 +456,8 @@ impl<T: Real> Fluid<T> {
 
     /// The 9 runs of row y, wherever its slot is.
     fn row(&self, y: usize) -> &[T] {
-        let rl = self.grid.row_len();
-        let s = self.ring.slot(y);
-        &self.f[s * rl..(s + 1) * rl]
+        let start = self.grid.idx_in_slot(0, 0, self.ring.slot(y));
+        &self.f[start..start + self.grid.row_len()]
     }
 
     /// Index in `f` of population q at node (x, y).
@@ -930,20 +929,20 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
     let f = &mut bufs.f[..];
     let first = &mut bufs.row_copies[..rl];
     if bufs.save_runs[0].contains(&true) {
-        let s0 = ring.slot(0) * rl;
+        let s0 = g.idx_in_slot(0, 0, ring.slot(0));
         for q in (0..Q).filter(|&q| bufs.save_runs[0][q]) {
             first[q * nx..(q + 1) * nx].copy_from_slice(&f[s0 + q * nx..s0 + (q + 1) * nx]);
         }
     }
     let first = &*first;
-    assert_eq!(f.len(), ring.slots * rl);
+    assert_eq!(f.len(), ring.buffer_len(&g));
     let base = f.as_mut_ptr();
     for y in 0..ny {
         let d = ring.slot_of_new(y);
         // SAFETY: slot d is inside `f` (d < slots); the source runs below are other slots
         // (asserted), so `out` aliases none of them. Raw pointers rather than `split_at_mut`
         // and a branch per run: the row set-up was 3 % of a coupled f32 step.
-        let out = unsafe { std::slice::from_raw_parts_mut(base.add(d * rl), rl) };
+        let out = unsafe { std::slice::from_raw_parts_mut(base.add(g.idx_in_slot(0, 0, d)), rl) };
         let mut inp = ctx.row_inputs(y, &first[..0]);
         for (run, l) in inp.runs.iter_mut().zip(&ctx.links[y]) {
             *run = if l.src_y + RowRing::SPARE <= y {
@@ -953,7 +952,7 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
                 let s = ring.slot(l.src_y);
                 assert!(s != d && s < ring.slots, "a row still to be read is never overwritten");
                 // SAFETY: run src_q of slot s lies inside `f` and outside slot d.
-                unsafe { std::slice::from_raw_parts(base.add(s * rl + l.src_q * nx), nx) }
+                unsafe { std::slice::from_raw_parts(base.add(g.idx_in_slot(l.src_q, 0, s)), nx) }
             };
         }
         bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, &inp, out);
