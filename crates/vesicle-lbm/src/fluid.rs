@@ -115,12 +115,12 @@ pub struct Fluid<T: Real> {
     f_next: PopulationBuffer<T>,
     /// Whether a one-thread fast sweep overwrites `f` in place (`sweep_in_place`; default),
     /// where its rows are (`RowRing`), the saved copy of row 0 it needs in a periodic box,
-    /// and per row which of its runs are read after the row's slot is overwritten, so must be
-    /// saved (`saved_runs`).
+    /// and which runs of row 0 are read after its slot is reused, so must be saved
+    /// (`seam_runs`; none in a channel).
     in_place: bool,
     ring: RowRing,
     row_copies: Vec<T>,
-    save_runs: Vec<[bool; Q]>,
+    seam_runs: [bool; Q],
     links: Vec<[Link; Q]>,
     rates_out: Rates<T>,
     rates_in: Rates<T>,
@@ -172,7 +172,7 @@ impl<T: Real> Fluid<T> {
         };
         let grid = Grid { nx, ny };
         let links: Vec<[Link; Q]> = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
-        let save_runs = saved_runs(&links);
+        let seam_runs = seam_runs(&links);
         let ring = RowRing::new(&grid);
         let mut fluid = Fluid {
             grid,
@@ -182,7 +182,7 @@ impl<T: Real> Fluid<T> {
             in_place: true,
             ring,
             row_copies: vec![T::ZERO; grid.row_len()],
-            save_runs,
+            seam_runs,
             links,
             rates_out: Rates::new(cfg.collision, cfg.tau_out),
             rates_in: Rates::new(cfg.collision, cfg.tau_in),
@@ -606,7 +606,7 @@ impl<T: Real> Fluid<T> {
             f_next,
             ring,
             row_copies,
-            save_runs,
+            seam_runs,
             links,
             rates_out,
             rates_in,
@@ -631,7 +631,7 @@ impl<T: Real> Fluid<T> {
                 body: (T::from_f64(cfg.lat_body_force[0]), T::from_f64(cfg.lat_body_force[1])),
                 has_body: cfg.lat_body_force != [0.0, 0.0],
             },
-            SweepBuffers { f, f_next, ring, row_copies, save_runs, row_momentum, pool: pool.as_ref() },
+            SweepBuffers { f, f_next, ring, row_copies, seam_runs, row_momentum, pool: pool.as_ref() },
         )
     }
 
@@ -841,7 +841,7 @@ struct SweepBuffers<'a, T: Real> {
     f_next: &'a mut PopulationBuffer<T>,
     ring: &'a mut RowRing,
     row_copies: &'a mut [T],
-    save_runs: &'a [[bool; Q]],
+    seam_runs: &'a [bool; Q],
     row_momentum: &'a mut [f64],
     pool: Option<&'a rayon::ThreadPool>,
 }
@@ -893,20 +893,20 @@ impl<T: Real> SweepContext<'_, T> {
     }
 }
 
-/// Which runs of each row the one-buffer sweep must save before the row's slot is overwritten
-/// (by the new row two above it, `RowRing`): those read by a row swept later still, two or
-/// more rows above. Only the last row of a periodic box reads so far (row 0, across the seam,
-/// its c_y = −1 runs 4, 7, 8); every other link pulls from the rows y − 1, y, y + 1.
-fn saved_runs(links: &[[Link; Q]]) -> Vec<[bool; Q]> {
-    let mut save = vec![[false; Q]; links.len()];
+/// Which runs the one-buffer sweep must save before a row's slot is overwritten (by the new
+/// row two above it, `RowRing`): those read by a row two or more rows above. Only the last row
+/// of a periodic box reads so far (row 0, across the seam, its c_y = −1 runs 4, 7, 8); every
+/// other link pulls from the rows y − 1, y, y + 1. So the runs returned are row 0's.
+fn seam_runs(links: &[[Link; Q]]) -> [bool; Q] {
+    let mut save = [false; Q];
     for (y, row) in links.iter().enumerate() {
         for l in row {
             if l.src_y + RowRing::SPARE <= y {
-                save[l.src_y][l.src_q] = true;
+                assert_eq!(l.src_y, 0, "only row 0 is read after its slot is reused");
+                save[l.src_q] = true;
             }
         }
     }
-    assert!(save[1..].iter().all(|r| !r.contains(&true)), "only row 0 is read after its slot is reused");
     save
 }
 
@@ -915,7 +915,7 @@ fn saved_runs(links: &[[Link; Q]]) -> Vec<[bool; Q]> {
 /// the slot of the old row y − 2 (`RowRing::slot_of_new`; rows 0 and 1 into the two spare
 /// slots), which every row still to be swept has done reading: the row y − 1 was the last to
 /// read it. So no row is copied, except in a periodic box the runs of row 0 that the last
-/// row pulls across the seam (`saved_runs`, copied once per step into `first`, since row 2
+/// row pulls across the seam (`seam_runs`, copied once per step into `first`, since row 2
 /// overwrites row 0's slot). The kernel reads the same values as from the other buffer, so
 /// the bits are the same (`tests/kernel_equivalence.rs`, where the reference path sweeps
 /// with two buffers). Why one buffer: the working set halves, so an f32 200² grid fits a
@@ -928,9 +928,9 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
     let ring = *bufs.ring;
     let f = &mut bufs.f[..];
     let first = &mut bufs.row_copies[..rl];
-    if bufs.save_runs[0].contains(&true) {
+    if bufs.seam_runs.contains(&true) {
         let s0 = g.idx_in_slot(0, 0, ring.slot(0));
-        for q in (0..Q).filter(|&q| bufs.save_runs[0][q]) {
+        for q in (0..Q).filter(|&q| bufs.seam_runs[q]) {
             first[q * nx..(q + 1) * nx].copy_from_slice(&f[s0 + q * nx..s0 + (q + 1) * nx]);
         }
     }
@@ -964,10 +964,10 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
 mod tests {
     use super::*;
 
-    fn saved(boundary: Boundary, y: usize) -> Vec<usize> {
-        let grid = Grid { nx: 12, ny: 7 };
+    fn saved(boundary: Boundary, ny: usize) -> Vec<usize> {
+        let grid = Grid { nx: 12, ny };
         let links: Vec<[Link; Q]> = (0..grid.ny).map(|y| boundary.row_links(&grid, y)).collect();
-        (0..Q).filter(|q| saved_runs(&links)[y][*q]).collect()
+        (0..Q).filter(|q| seam_runs(&links)[*q]).collect()
     }
 
     fn channel(threads: usize) -> Fluid<f64> {
@@ -1008,21 +1008,25 @@ mod tests {
         assert!(f.all_finite() && r.all_finite() && t.all_finite());
     }
 
-    /// The one-buffer sweep saves of a row exactly the runs read after the new row two above
-    /// it took its slot: in a periodic box the c_y = −1 runs 4, 7, 8 of row 0, which the last
-    /// row pulls across the seam; nothing of any other row, and nothing in a channel (whose
-    /// bounce-back links read the wall row itself). D2Q9 numbering of `lattice::d2q9`.
+    /// The one-buffer sweep saves exactly the runs read after the new row two above took their
+    /// row's slot: in a periodic box of 3 or more rows the c_y = −1 runs 4, 7, 8 of row 0, which
+    /// the last row pulls across the seam (`seam_runs` asserts no other row is read so late);
+    /// nothing in a box of 1 or 2 rows (row 0's slot is not reused before the last row) and
+    /// nothing in a channel (whose bounce-back links read the wall row itself). D2Q9 numbering
+    /// of `lattice::d2q9`.
     #[test]
     fn the_in_place_sweep_saves_the_runs_read_after_they_are_overwritten() {
         assert_eq!((CY[4], CY[7], CY[8]), (-1, -1, -1), "numbering assumed above");
         let periodic = Boundary::PeriodicBox;
         let channel = Boundary::Channel { lat_u_wall: 0.01 };
-        assert_eq!(saved(periodic, 0), [4, 7, 8]);
-        for y in 1..7 {
-            assert_eq!(saved(periodic, y), [] as [usize; 0], "periodic row {y}");
+        for ny in [3, 4, 7] {
+            assert_eq!(saved(periodic, ny), [4, 7, 8], "periodic, {ny} rows");
         }
-        for y in 0..7 {
-            assert_eq!(saved(channel, y), [] as [usize; 0], "channel row {y}");
+        for ny in [1, 2] {
+            assert_eq!(saved(periodic, ny), [] as [usize; 0], "periodic, {ny} rows");
+        }
+        for ny in [2, 3, 7] {
+            assert_eq!(saved(channel, ny), [] as [usize; 0], "channel, {ny} rows");
         }
     }
 }
