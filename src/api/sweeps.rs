@@ -155,9 +155,8 @@ pub async fn list(
     let (rows, total) = s.store.list_sweeps(limit, offset).await?;
     let mut sweeps = Vec::with_capacity(rows.len());
     for r in rows {
-        let counts = s.store.counts(&r.id).await?.into();
-        let progress = s.store.progress(&r.id).await?;
-        sweeps.push(SweepSummary { id: r.id, name: r.name, created_at: r.created_at, counts, progress });
+        let (counts, progress) = s.store.counts_and_progress(&r.id).await?;
+        sweeps.push(SweepSummary { id: r.id, name: r.name, created_at: r.created_at, counts: counts.into(), progress });
     }
     Ok(Json(SweepList { sweeps, total }))
 }
@@ -167,8 +166,8 @@ pub async fn list(
     responses((status = 200, body = SweepView), (status = 404, body = ErrorBody)))]
 pub async fn get(State(s): State<AppState>, Path(id): Path<String>) -> Result<Json<SweepView>, ApiError> {
     let sweep = s.store.sweep(&id).await?.ok_or_else(|| ApiError::not_found("sweep", &id))?;
-    let counts = s.store.counts(&id).await?.into();
-    let progress = s.store.progress(&id).await?;
+    let (counts, progress) = s.store.counts_and_progress(&id).await?;
+    let counts = counts.into();
     let jobs = s.store.sweep_jobs(&id).await?;
     Ok(Json(SweepView {
         id: sweep.id,

@@ -648,7 +648,7 @@ impl Store {
         if !found {
             return Ok(None);
         }
-        self.counts(sweep).await.map(Some)
+        Ok(Some(self.counts_and_progress(sweep).await?.0))
     }
 
     /// Retries a sweep: queues its failed and cancelled jobs again (checkpoints are kept, so a
@@ -676,7 +676,7 @@ impl Store {
         if !found {
             return Ok(None);
         }
-        self.counts(sweep).await.map(Some)
+        Ok(Some(self.counts_and_progress(sweep).await?.0))
     }
 
     /// A sweep.
@@ -714,35 +714,34 @@ impl Store {
         c
     }
 
-    /// Counts of a sweep's jobs by state.
-    pub async fn counts(&self, sweep: &str) -> Result<Counts, StoreError> {
-        let rows = on_backend!(self, p => sqlx::query(
-                "SELECT j.state, COUNT(*) FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id \
-                 WHERE sj.sweep_id = $1 GROUP BY j.state",
+    /// Progress of a sweep in [0, 1]: finished jobs count 1, the others their progress.
+    pub async fn progress(&self, sweep: &str) -> Result<f64, StoreError> {
+        Ok(self.counts_and_progress(sweep).await?.1)
+    }
+
+    /// A sweep's counts by state and its progress, from one query so that the two agree: read
+    /// apart, a job ending between them showed progress 1 next to a running count (CI).
+    pub async fn counts_and_progress(&self, sweep: &str) -> Result<(Counts, f64), StoreError> {
+        let rows: Vec<(String, i64, f64)> = on_backend!(self, p => sqlx::query(
+                "SELECT j.state, COUNT(*), COALESCE(SUM(j.progress), 0) FROM sweep_jobs sj \
+                 JOIN jobs j ON j.id = sj.job_id WHERE sj.sweep_id = $1 GROUP BY j.state",
             )
             .bind(sweep)
             .fetch_all(p)
             .await?
             .into_iter()
-            .map(|r| (r.get(0), r.get(1)))
+            .map(|r| (r.get(0), r.get(1), r.get(2)))
             .collect());
-        Ok(Self::tally(rows))
-    }
-
-    /// Progress of a sweep in [0, 1]: finished jobs count 1, the others their progress.
-    pub async fn progress(&self, sweep: &str) -> Result<f64, StoreError> {
-        let (n, s): (i64, f64) = on_backend!(self, p => {
-            let r = sqlx::query(
-                "SELECT COUNT(*), COALESCE(SUM(CASE WHEN j.state IN ('succeeded', 'failed', 'cancelled') THEN 1.0 \
-                 ELSE j.progress END), 0) \
-                 FROM sweep_jobs sj JOIN jobs j ON j.id = sj.job_id WHERE sj.sweep_id = $1",
-            )
-            .bind(sweep)
-            .fetch_one(p)
-            .await?;
-            (r.get(0), r.get(1))
-        });
-        Ok(if n == 0 { 1.0 } else { s / n as f64 })
+        let n: i64 = rows.iter().map(|r| r.1).sum();
+        let done: f64 = rows
+            .iter()
+            .map(|(state, count, sum)| match JobState::parse(state) {
+                Some(s) if s.is_terminal() => *count as f64,
+                _ => *sum,
+            })
+            .sum();
+        let progress = if n == 0 { 1.0 } else { done / n as f64 };
+        Ok((Self::tally(rows.into_iter().map(|(s, c, _)| (s, c)).collect()), progress))
     }
 
     /// The first column (text) of every row of `sql`, bound to `id`.
