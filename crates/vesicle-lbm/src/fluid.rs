@@ -210,9 +210,9 @@ impl<T: Real> Fluid<T> {
         let ok = match path {
             KernelPath::Reference | KernelPath::Portable => true,
             #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx2 => std::is_x86_feature_detected!("avx2"),
+            KernelPath::Avx2 => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
             #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx512 => std::is_x86_feature_detected!("avx512f"),
+            KernelPath::Avx512 => std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("fma"),
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         };

@@ -20,7 +20,8 @@
 //!   staged every chunk in a stack buffer (118 → 121–146 MLUPS f64 TRT at 200²,
 //!   docs/performance.md).
 //!
-//! Both are equal to the last bit (no fused multiply-add is generated without fast-math), which
+//! Both are equal to the last bit (Rust contracts nothing into fused multiply-adds on its own; the
+//! collisions fuse explicitly with `Real::mul_add`, correctly rounded on every path), which
 //! `tests/kernel_equivalence.rs` checks cell by cell. `dispatch` picks AVX-512, AVX2 or the
 //! baseline instruction set at run time for the same source.
 //!
@@ -272,9 +273,9 @@ pub enum KernelPath {
     Reference,
     /// `update_row` compiled for the build's baseline instruction set.
     Portable,
-    /// `update_row` compiled with AVX2.
+    /// `update_row` compiled with AVX2 and FMA.
     Avx2,
-    /// `update_row` compiled with AVX-512F.
+    /// `update_row` compiled with AVX-512F and FMA.
     Avx512,
 }
 
@@ -283,10 +284,13 @@ impl KernelPath {
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx512f") {
+            // The collisions' `Real::mul_add` needs FMA for speed (every AVX2 and AVX-512
+            // CPU has it; without it libm's `fma` gives the same bits, slowly).
+            let fma = std::is_x86_feature_detected!("fma");
+            if fma && std::is_x86_feature_detected!("avx512f") {
                 return KernelPath::Avx512;
             }
-            if std::is_x86_feature_detected!("avx2") {
+            if fma && std::is_x86_feature_detected!("avx2") {
                 return KernelPath::Avx2;
             }
         }
@@ -319,7 +323,7 @@ impl KernelPath {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
@@ -328,7 +332,7 @@ unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
+#[target_feature(enable = "avx512f,fma")]
 unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],

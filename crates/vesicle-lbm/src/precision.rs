@@ -34,6 +34,10 @@ pub trait Real:
     fn to_f64(self) -> f64;
     /// Whether the value is finite.
     fn is_finite(self) -> bool;
+    /// `self · a + b` rounded once (IEEE 754 fused multiply-add). Correctly rounded on every
+    /// path: one instruction where the kernel is compiled with FMA, libm's `fma` elsewhere
+    /// (the scalar reference path, the baseline build), so every path gives the same bits.
+    fn mul_add(self, a: Self, b: Self) -> Self;
 }
 
 impl Real for f64 {
@@ -51,6 +55,10 @@ impl Real for f64 {
     fn is_finite(self) -> bool {
         f64::is_finite(self)
     }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f64::mul_add(self, a, b)
+    }
 }
 
 impl Real for f32 {
@@ -67,5 +75,9 @@ impl Real for f32 {
     #[inline(always)]
     fn is_finite(self) -> bool {
         f32::is_finite(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        f32::mul_add(self, a, b)
     }
 }

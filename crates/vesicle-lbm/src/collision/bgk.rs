@@ -27,18 +27,19 @@ impl Collide for Bgk {
                 let (i, j): (usize, usize) = ($i, $j);
                 let k: WeightClass<T> = $k;
                 let cu = c_dot(i, ux, uy);
-                let ep = k.base + k.r45 * cu * cu;
+                let ep = (k.r45 * cu).mul_add(cu, k.base);
                 let em = $m;
-                let mut di = r.plus * ((ep + em) - h[i]);
-                let mut dj = r.plus * ((ep - em) - h[j]);
+                // h_i* = h_i + ω(h_i^eq − h_i) (+ (1 − ω/2) S_i), fused multiply-adds into h_i
+                // (`Real::mul_add`, one rounding each).
+                let (mut hi, mut hj) = (h[i], h[j]);
                 if FORCED {
                     let cf = c_dot(i, fx, fy);
                     let (sp, sm) = guo::source_pair(k.w, cu, cf, uf);
-                    di += r.force_plus * (sp + sm);
-                    dj += r.force_plus * (sp - sm);
+                    hi = r.force_plus.mul_add(sp + sm, hi);
+                    hj = r.force_plus.mul_add(sp - sm, hj);
                 }
-                h[i] += di;
-                h[j] += dj;
+                h[i] = r.plus.mul_add((ep + em) - h[i], hi);
+                h[j] = r.plus.mul_add((ep - em) - h[j], hj);
             }};
         }
         pair!(1, 3, axis, em[0]);

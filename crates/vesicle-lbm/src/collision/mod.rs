@@ -104,16 +104,16 @@ pub(crate) fn pair_node<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: 
     let pm = equilibrium::pair_moments(h);
     let (mx, my) = guo::momentum::<T, FORCED>(pm.jx, pm.jy, fx, fy);
     let (rho, ux, uy) = guo::velocity(pm.drho, mx, my);
-    let usq = ux * ux + uy * uy;
-    let uf = if FORCED { ux * fx + uy * fy } else { T::ZERO };
-    let base = pm.drho - T::from_f64(1.5) * rho * usq;
+    let usq = ux.mul_add(ux, uy * uy);
+    let uf = if FORCED { ux.mul_add(fx, uy * fy) } else { T::ZERO };
+    let base = (T::from_f64(-1.5) * rho).mul_add(usq, pm.drho);
     let r45 = T::from_f64(4.5) * rho;
     let w0 = T::from_f64(W[0]);
-    let mut d0 = r.plus * (w0 * base - h[0]);
+    let mut h0 = h[0];
     if FORCED {
-        d0 += r.force_plus * guo::source_rest(w0, uf);
+        h0 = r.force_plus.mul_add(guo::source_rest(w0, uf), h0);
     }
-    h[0] += d0;
+    h[0] = r.plus.mul_add(w0.mul_add(base, -h[0]), h0);
     PairNode {
         pm,
         em: odd_equilibria(mx, my),

@@ -22,26 +22,34 @@ impl Collide for Trt {
         // per-weight factors formed once. Fewer operations than direction by direction, the
         // same formula (collision tests: against the textbook form to round-off).
         let PairNode { pm, em, ux, uy, uf, axis, diag } = pair_node::<T, FORCED>(h, fx, fy, r);
-        let half = T::from_f64(0.5);
+        let neg_half = T::from_f64(-0.5);
 
         // One expansion per pair with literal directions, not a loop or a closure (see `bgk`).
+        // With X = h^{eq+} − h^+ and Y = h^{eq−} − h^− (h^+ = s/2, h^− = d/2), the update is
+        // h_i* = h_i + ω⁺X + ω⁻Y (+ the sources), h_ī* = h_ī + ω⁺X − ω⁻Y: each a chain of fused
+        // multiply-adds into h_i (`Real::mul_add`, one rounding each; 10 → 6 operations per
+        // pair without force, docs/performance.md).
         macro_rules! pair {
             ($i:expr, $j:expr, $s:expr, $d:expr, $k:expr, $m:expr) => {{
                 let (i, j): (usize, usize) = ($i, $j);
                 let k: WeightClass<T> = $k;
                 let cu = c_dot(i, ux, uy);
-                let eqp = k.base + k.r45 * cu * cu;
-                let eqm = $m;
-                let mut dp = r.plus * (eqp - half * $s);
-                let mut dm = r.minus * (eqm - half * $d);
+                let eqp = (k.r45 * cu).mul_add(cu, k.base);
+                let x = $s.mul_add(neg_half, eqp);
+                let y = $d.mul_add(neg_half, $m);
+                let (mut hi, mut hj) = (h[i], h[j]);
                 if FORCED {
                     let cf = c_dot(i, fx, fy);
                     let (sp, sm) = guo::source_pair(k.w, cu, cf, uf);
-                    dp += r.force_plus * sp;
-                    dm += r.force_minus * sm;
+                    hi = r.force_minus.mul_add(sm, hi);
+                    hj = (-r.force_minus).mul_add(sm, hj);
+                    hi = r.force_plus.mul_add(sp, hi);
+                    hj = r.force_plus.mul_add(sp, hj);
                 }
-                h[i] += dp + dm;
-                h[j] += dp - dm;
+                hi = r.minus.mul_add(y, hi);
+                hj = (-r.minus).mul_add(y, hj);
+                h[i] = r.plus.mul_add(x, hi);
+                h[j] = r.plus.mul_add(x, hj);
             }};
         }
         pair!(1, 3, pm.s[0], pm.d[0], axis, em[0]);

@@ -10,7 +10,7 @@ use crate::precision::Real;
 pub fn momentum<T: Real, const FORCED: bool>(jx: T, jy: T, fx: T, fy: T) -> (T, T) {
     if FORCED {
         let half = T::from_f64(0.5);
-        (jx + half * fx, jy + half * fy)
+        (fx.mul_add(half, jx), fy.mul_add(half, jy))
     } else {
         (jx, jy)
     }
@@ -35,5 +35,5 @@ pub fn source_rest<T: Real>(w0: T, uf: T) -> T {
 pub fn source_pair<T: Real>(w: T, cu: T, cf: T, uf: T) -> (T, T) {
     let c3 = T::from_f64(3.0);
     let c9 = T::from_f64(9.0);
-    (w * (c9 * cu * cf - c3 * uf), w * c3 * cf)
+    (w * (c9 * cu).mul_add(cf, -(c3 * uf)), w * c3 * cf)
 }

@@ -9,7 +9,8 @@
 //! stack buffer).
 //!
 //! Lane-wise IEEE operations in the same order as the scalar code give the same bits as the
-//! scalar code (Rust contracts nothing into fused multiply-adds), so a pack kernel agrees with
+//! scalar code (Rust contracts nothing into fused multiply-adds; the explicit `Real::mul_add` is
+//! one correctly rounded operation per lane, in the pack as in the scalar), so a pack kernel agrees with
 //! the reference path to the last bit.
 use crate::collision::Rates;
 use crate::precision::Real;
@@ -150,6 +151,15 @@ impl<T: Real, const N: usize> Real for Pack<T, N> {
     }
     fn is_finite(self) -> bool {
         self.0.iter().all(|v| v.is_finite())
+    }
+    /// Lane-wise: one vector FMA where the kernel is compiled with FMA (`kernel::dispatch`).
+    #[inline(always)]
+    fn mul_add(self, a: Self, b: Self) -> Self {
+        let mut r = self;
+        for i in 0..N {
+            r.0[i] = self.0[i].mul_add(a.0[i], b.0[i]);
+        }
+        r
     }
 }
 
