@@ -192,7 +192,7 @@ impl<T: Real> Fluid<T> {
             vel_memo: vec![(u64::MAX, 0.0, 0.0); grid.cells()],
             row_momentum: vec![0.0; ny],
             pool,
-            path: KernelPath::detect_for::<T>(),
+            path: KernelPath::detect_for::<T>(cfg.collision),
             steps: 0,
         };
         fluid.ensure_second_buffer();
@@ -207,15 +207,7 @@ impl<T: Real> Fluid<T> {
     /// Chooses the kernel implementation (the reference path for equivalence tests, or a
     /// narrower instruction set for benchmarks). Rejects a path this CPU cannot run.
     pub fn set_kernel_path(&mut self, path: KernelPath) -> Result<(), FluidError> {
-        let ok = match path {
-            KernelPath::Reference | KernelPath::Portable => true,
-            #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx2 => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
-            #[cfg(target_arch = "x86_64")]
-            KernelPath::Avx512 => std::is_x86_feature_detected!("avx512f") && std::is_x86_feature_detected!("fma"),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => false,
-        };
+        let ok = path.supported();
         if !ok {
             return Err(FluidError::UnsupportedKernel(path.name()));
         }

@@ -28,7 +28,7 @@
 //! Fast paths (DESIGN.md §6) are compile-time variants: `FORCED = false` skips the Guo terms
 //! for rows without force, `CONTRAST = false` skips the flag read when τ is uniform.
 use crate::boundary::Link;
-use crate::collision::{Collide, Rates};
+use crate::collision::{Collide, CollisionKind, Rates};
 use crate::field::Grid;
 use crate::lattice::d2q9::{CX, Q};
 use crate::precision::Real;
@@ -275,7 +275,7 @@ pub enum KernelPath {
     Portable,
     /// `update_row` compiled with AVX2 and FMA.
     Avx2,
-    /// `update_row` compiled with AVX-512F and FMA.
+    /// `update_row` compiled with AVX-512F, AVX-512VL and FMA.
     Avx512,
 }
 
@@ -284,28 +284,45 @@ impl KernelPath {
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
-            // The collisions' `Real::mul_add` needs FMA for speed (every AVX2 and AVX-512
-            // CPU has it; without it libm's `fma` gives the same bits, slowly).
-            let fma = std::is_x86_feature_detected!("fma");
-            if fma && std::is_x86_feature_detected!("avx512f") {
+            if Self::Avx512.supported() {
                 return KernelPath::Avx512;
             }
-            if fma && std::is_x86_feature_detected!("avx2") {
+            if Self::Avx2.supported() {
                 return KernelPath::Avx2;
             }
         }
         KernelPath::Portable
     }
 
-    /// The path for the packs of `T` on this CPU: AVX-512 only where a pack of [`LANES`]
-    /// values fills a 512-bit register (f64). A pack of f32 is 256 bits wide; compiled for
-    /// AVX-512 it ran 11–15 % slower than for AVX2, in the coupled step and in the bare kernel
-    /// alike (block-interleaved in one process, `examples/path_ab.rs`, seventh session of
-    /// 2026-12-13, docs/performance.md), while f64 gained 25 %.
-    pub fn detect_for<T>() -> Self {
+    /// Whether this CPU can run the path. The vector paths need FMA besides (the collisions'
+    /// `Real::mul_add`; every AVX2 and AVX-512 CPU has it), and AVX-512 needs VL, so that
+    /// 256-bit packs (f32) use its 32 vector registers.
+    pub fn supported(&self) -> bool {
+        match self {
+            KernelPath::Reference | KernelPath::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx2 => std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma"),
+            #[cfg(target_arch = "x86_64")]
+            KernelPath::Avx512 => {
+                std::is_x86_feature_detected!("avx512f")
+                    && std::is_x86_feature_detected!("avx512vl")
+                    && std::is_x86_feature_detected!("fma")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The path for packs of `T` under `collision` on this CPU: the widest, except f32 BGK,
+    /// which takes AVX2 on AVX-512 machines. Measured block-interleaved in one process
+    /// (`examples/path_ab.rs`, tenth session, docs/performance.md), AVX-512 against AVX2 in
+    /// time: f64 TRT 0.78 coupled / 0.75 bare; f32 TRT 0.93–0.96 / 0.87–0.93 (eight f32 lanes
+    /// in 256-bit registers, with VL's 32 of them); f32 BGK 1.03–1.07 / 1.04–1.09. (Before the
+    /// fused multiply-adds and without VL, f32 TRT had been 11–15 % slower on AVX-512.)
+    pub fn detect_for<T>(collision: CollisionKind) -> Self {
         let p = Self::detect();
-        #[cfg(target_arch = "x86_64")]
-        if p == KernelPath::Avx512 && LANES * std::mem::size_of::<T>() < 64 && std::is_x86_feature_detected!("avx2") {
+        let narrow = LANES * std::mem::size_of::<T>() < 64;
+        if p == KernelPath::Avx512 && narrow && matches!(collision, CollisionKind::Bgk) && Self::Avx2.supported() {
             return KernelPath::Avx2;
         }
         p
@@ -332,7 +349,7 @@ unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
+#[target_feature(enable = "avx512f,avx512vl,fma")]
 unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
