@@ -415,9 +415,12 @@ impl<T: Real> Fluid<T> {
         };
         let memo = &mut self.vel_memo[c..c + n];
         match self.path {
-            // AVX2 on the AVX-512 path too: 512-bit vectors here made a coupled f32 run (whose
-            // kernel uses 256-bit vectors) 6–10 % slower in wall time in interleaved runs,
-            // though they ran fewer instructions (docs/performance.md).
+            // AVX-512 for f64 only: in one process (tenth session) it made the coupled f64 step
+            // 1.5–2 % faster than AVX2, but a coupled f32 step 1–7 % slower (the sixth session
+            // had found 6–10 % for f32, though it ran fewer instructions; docs/performance.md).
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
+            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { prefill_cells_avx512(&cells, memo) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 is checked here (a cached flag).
             KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
@@ -776,7 +779,7 @@ struct PrefillCells<'a, T> {
 
 /// The memo entries of the run: `pre_collision`, `moments`, `total_force` and `macroscopic`
 /// written out, the same operations in the same order as `Fluid::velocity_memo`, so the same
-/// bits. Compiled for AVX2 too (below): in the baseline instruction set it ran two lanes wide,
+/// bits. Compiled for AVX2 and, for f64, AVX-512 too (below): in the baseline instruction set it ran two lanes wide,
 /// and it was 4 % of a coupled f32 step (docs/performance.md).
 #[inline(always)]
 fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
@@ -804,6 +807,12 @@ fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)])
         let rho = 1.0 + drho;
         memo[i] = (p.stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
     }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl")]
+unsafe fn prefill_cells_avx512<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
+    prefill_cells(p, memo)
 }
 
 #[cfg(target_arch = "x86_64")]
