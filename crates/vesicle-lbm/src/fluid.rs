@@ -779,8 +779,8 @@ struct PrefillCells<'a, T> {
 
 /// The memo entries of the run: `pre_collision`, `moments`, `total_force` and `macroscopic`
 /// written out, the same operations in the same order as `Fluid::velocity_memo`, so the same
-/// bits. Compiled for AVX2 and, for f64, AVX-512 too (below): in the baseline instruction set it ran two lanes wide,
-/// and it was 4 % of a coupled f32 step (docs/performance.md).
+/// bits. Compiled for AVX2 and, for f64, AVX-512 too (below): in the baseline instruction set
+/// it ran two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
 #[inline(always)]
 fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
     let n = memo.len();

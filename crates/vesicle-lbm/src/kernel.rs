@@ -376,3 +376,25 @@ pub(crate) fn dispatch<T: Real, C: Collide, const FORCED: bool, const CONTRAST: 
         _ => update_row::<T, C, FORCED, CONTRAST>(inp, out),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Dispatch never picks a path this CPU cannot run (`dispatch` calls the AVX row
+    /// functions unchecked), and f32 BGK is the only case kept off AVX-512.
+    #[test]
+    fn the_detected_paths_are_supported() {
+        assert!(KernelPath::detect().supported());
+        let trt = CollisionKind::Trt { magic: 0.1875 };
+        for collision in [trt, CollisionKind::Bgk] {
+            assert!(KernelPath::detect_for::<f64>(collision).supported());
+            assert!(KernelPath::detect_for::<f32>(collision).supported());
+            assert_eq!(KernelPath::detect_for::<f64>(collision), KernelPath::detect());
+        }
+        assert_eq!(KernelPath::detect_for::<f32>(trt), KernelPath::detect());
+        if KernelPath::detect() == KernelPath::Avx512 {
+            assert_eq!(KernelPath::detect_for::<f32>(CollisionKind::Bgk), KernelPath::Avx2);
+        }
+    }
+}

@@ -9,9 +9,9 @@
 //! stack buffer).
 //!
 //! Lane-wise IEEE operations in the same order as the scalar code give the same bits as the
-//! scalar code (Rust contracts nothing into fused multiply-adds; the explicit `Real::mul_add` is
-//! one correctly rounded operation per lane, in the pack as in the scalar), so a pack kernel agrees with
-//! the reference path to the last bit.
+//! scalar code (Rust contracts nothing into fused multiply-adds; the explicit `Real::mul_add`
+//! is one correctly rounded operation per lane, in the pack as in the scalar), so a pack
+//! kernel agrees with the reference path to the last bit.
 use crate::collision::Rates;
 use crate::precision::Real;
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
