@@ -196,16 +196,14 @@ fn a_sweep_reaches_progress_one_only_when_every_job_has_ended() {
         let (store, sweep) = store_with_one_tiny_job(&url).await;
         let a = store.claim("host:1:a:w0", 60_000).await.unwrap().unwrap();
         assert!(store.heartbeat(&a.id, "host:1:a:w0", 60_000, 1.0, 100, 1.0, None).await.unwrap());
-        let p = store.progress(&sweep.id).await.unwrap();
-        assert!(p < 1.0, "a running job at its last sample: sweep progress {p}");
         // Counts and progress come from one snapshot (read apart, CI once saw progress 1 next
         // to a running job).
         let (counts, p) = store.counts_and_progress(&sweep.id).await.unwrap();
+        assert!(p < 1.0, "a running job at its last sample: sweep progress {p}");
         assert_eq!((counts.running, counts.succeeded), (1, 0));
         assert!((p - 0.999).abs() < 1e-12, "running job capped at 0.999: {p}");
         let out = vesicle_lbm::Simulation::new(serde_json::from_str(&a.params).unwrap()).unwrap().run(&mut ()).unwrap();
         assert!(store.finish_success(&a.id, "host:1:a:w0", &out).await.unwrap());
-        assert_eq!(store.progress(&sweep.id).await.unwrap(), 1.0);
         let (counts, p) = store.counts_and_progress(&sweep.id).await.unwrap();
         assert_eq!((counts.running, counts.succeeded, p), (0, 1, 1.0));
     });

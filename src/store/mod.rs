@@ -714,12 +714,8 @@ impl Store {
         c
     }
 
-    /// Progress of a sweep in [0, 1]: finished jobs count 1, the others their progress.
-    pub async fn progress(&self, sweep: &str) -> Result<f64, StoreError> {
-        Ok(self.counts_and_progress(sweep).await?.1)
-    }
-
-    /// A sweep's counts by state and its progress, from one query so that the two agree: read
+    /// A sweep's counts by state and its progress in [0, 1] (finished jobs count 1, the others
+    /// their progress), from one query so that the two agree: read
     /// apart, a job ending between them showed progress 1 next to a running count (CI).
     pub async fn counts_and_progress(&self, sweep: &str) -> Result<(Counts, f64), StoreError> {
         let rows: Vec<(String, i64, f64)> = on_backend!(self, p => sqlx::query(
