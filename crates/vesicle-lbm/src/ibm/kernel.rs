@@ -83,19 +83,32 @@ impl DeltaKernel {
                 // coupled f32 profile, docs/performance.md). Equal to ⌊x⌋ for every finite
                 // position (a −0.0 becomes +0.0, which gives the same weights).
                 let i = floor_i64(x);
-                let r = x - i as f64;
-                let q = (1.0 + 4.0 * r * (1.0 - r)).sqrt();
-                let w = [
-                    (3.0 - 2.0 * r - q) / 8.0,
-                    (3.0 - 2.0 * r + q) / 8.0,
-                    (1.0 + 2.0 * r + q) / 8.0,
-                    (1.0 + 2.0 * r - q) / 8.0,
-                ];
-                (i - 1, w, 4)
+                (i - 1, peskin4_of_offset(x - i as f64), 4)
             }
             DeltaKernel::Cosine4 => self.generic(x, floor_i64(x) - 1, 4),
             DeltaKernel::Peskin3 => self.generic(x, floor_i64(x + 0.5) - 1, 3),
             DeltaKernel::Linear2 => self.generic(x, floor_i64(x), 2),
+        }
+    }
+
+    /// [`weights`](Self::weights) of the Peskin 4-point kernel for eight coordinates at once:
+    /// the first indices and the weights by position in the stencil (`w[m][k]`, node k). The
+    /// same operations as the scalar form, so the same bits for every finite coordinate
+    /// (`f64::floor` equals `floor_i64` there; a −0.0 offset gives the same weights). Written
+    /// lane by lane so that a caller compiled with AVX2 gets packed floor and sqrt
+    /// (`ibm::stencils_into`).
+    #[inline(always)]
+    pub(crate) fn peskin4_batch(x: &[f64; 8], first: &mut [i64; 8], w: &mut [[f64; 8]; 4]) {
+        let mut fl = [0.0; 8];
+        for k in 0..8 {
+            fl[k] = x[k].floor();
+        }
+        for k in 0..8 {
+            let wk = peskin4_of_offset(x[k] - fl[k]);
+            for m in 0..4 {
+                w[m][k] = wk[m];
+            }
+            first[k] = fl[k] as i64 - 1;
         }
     }
 
@@ -106,6 +119,14 @@ impl DeltaKernel {
         }
         (i0, w, n)
     }
+}
+
+/// The Peskin 4-point weights of the nodes ⌊x⌋ − 1 … ⌊x⌋ + 2 at offset r = x − ⌊x⌋: the closed
+/// form (TJFord/iblb2d ibm.cpp), one sqrt for the four.
+#[inline(always)]
+fn peskin4_of_offset(r: f64) -> [f64; 4] {
+    let q = (1.0 + 4.0 * r * (1.0 - r)).sqrt();
+    [(3.0 - 2.0 * r - q) / 8.0, (3.0 - 2.0 * r + q) / 8.0, (1.0 + 2.0 * r + q) / 8.0, (1.0 + 2.0 * r - q) / 8.0]
 }
 
 #[cfg(test)]

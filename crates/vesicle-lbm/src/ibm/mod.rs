@@ -48,7 +48,64 @@ pub(crate) fn stencil_into(
     pos: [f64; 2],
     out: &mut (Stencil, Stencil),
 ) {
-    let (x0, wx, n) = kernel.weights(pos[0]);
+    stencil_from_weights(grid, boundary, kernel.weights(pos[0]), kernel.weights(pos[1]), out);
+}
+
+/// The stencils of the nodes at `pos` into `out` (one per node), the same as [`stencil_into`]
+/// node by node. For the Peskin 4-point kernel on a CPU with AVX2 the weights of eight nodes
+/// are computed at once (`DeltaKernel::peskin4_batch`, packed floor and sqrt): node by node,
+/// the sqrt latency and the floor were 60 % of the spreading (perf, eleventh session).
+pub(crate) fn stencils_into(
+    kernel: DeltaKernel,
+    grid: &Grid,
+    boundary: &Boundary,
+    pos: &[[f64; 2]],
+    out: &mut [(Stencil, Stencil)],
+) {
+    assert_eq!(pos.len(), out.len());
+    #[cfg(target_arch = "x86_64")]
+    if kernel == DeltaKernel::Peskin4 && std::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 was just detected.
+        return unsafe { stencils_peskin4_avx2(grid, boundary, pos, out) };
+    }
+    for (p, o) in pos.iter().zip(out.iter_mut()) {
+        stencil_into(kernel, grid, boundary, *p, o);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn stencils_peskin4_avx2(grid: &Grid, boundary: &Boundary, pos: &[[f64; 2]], out: &mut [(Stencil, Stencil)]) {
+    let mut chunks = pos.chunks_exact(8).zip(out.chunks_exact_mut(8));
+    for (p, o) in &mut chunks {
+        let (mut x, mut y) = ([0.0; 8], [0.0; 8]);
+        for k in 0..8 {
+            (x[k], y[k]) = (p[k][0], p[k][1]);
+        }
+        let (mut fx, mut fy) = ([0i64; 8], [0i64; 8]);
+        let (mut wx, mut wy) = ([[0.0; 8]; 4], [[0.0; 8]; 4]);
+        DeltaKernel::peskin4_batch(&x, &mut fx, &mut wx);
+        DeltaKernel::peskin4_batch(&y, &mut fy, &mut wy);
+        for k in 0..8 {
+            let col = |w: &[[f64; 8]; 4]| [w[0][k], w[1][k], w[2][k], w[3][k]];
+            stencil_from_weights(grid, boundary, (fx[k], col(&wx), 4), (fy[k], col(&wy), 4), &mut o[k]);
+        }
+    }
+    let n = pos.len() - pos.len() % 8;
+    for (p, o) in pos[n..].iter().zip(out[n..].iter_mut()) {
+        stencil_into(DeltaKernel::Peskin4, grid, boundary, *p, o);
+    }
+}
+
+/// [`stencil_into`] from the 1D weights along x and y, as `DeltaKernel::weights` gives them.
+#[inline(always)]
+fn stencil_from_weights(
+    grid: &Grid,
+    boundary: &Boundary,
+    (x0, wx, n): (i64, [f64; 4], usize),
+    (y0, wy, ny): (i64, [f64; 4], usize),
+    out: &mut (Stencil, Stencil),
+) {
     let sx = &mut out.0;
     sx.n = n;
     // One integer division for the first column, not one per column (`wrap_x` is a
@@ -59,7 +116,7 @@ pub(crate) fn stencil_into(
         sx.idx[m] = if i < grid.nx { i } else { i % grid.nx };
         sx.w[m] = wx[m];
     }
-    let (y0, wy, n) = kernel.weights(pos[1]);
+    let n = ny;
     let sy = &mut out.1;
     sy.n = 0;
     match boundary {
@@ -84,6 +141,40 @@ pub(crate) fn stencil_into(
             if total > 0.0 && total != 1.0 {
                 for w in &mut sy.w[..sy.n] {
                     *w /= total;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `stencils_into` (eight nodes at a time on AVX2 for the Peskin 4-point kernel) gives the
+    /// stencils of `stencil_into` node by node to the bit: positions across the seam, next to
+    /// and beyond the walls, on lattice nodes, at −0.0, and a count that leaves a remainder.
+    #[test]
+    fn batched_stencils_equal_the_node_by_node_ones_to_the_bit() {
+        let grid = Grid { nx: 13, ny: 11 };
+        let mut pos = vec![[0.0, 5.0], [-0.0, -0.0], [12.999_999_999, 0.25], [13.0, 10.5], [-1.0, 11.2]];
+        for k in 0..54 {
+            let t = k as f64 * 0.731;
+            pos.push([6.5 + 8.3 * t.cos(), 5.0 + 6.4 * t.sin()]);
+            pos.push([k as f64 * 0.5 - 3.0, (k % 12) as f64 - 0.5]);
+        }
+        assert_eq!(pos.len() % 8, 1);
+        for boundary in [Boundary::PeriodicBox, Boundary::Channel { lat_u_wall: 0.01 }] {
+            for kernel in [DeltaKernel::Peskin4, DeltaKernel::Peskin3, DeltaKernel::Cosine4, DeltaKernel::Linear2] {
+                let mut batch = vec![(Stencil::EMPTY, Stencil::EMPTY); pos.len()];
+                stencils_into(kernel, &grid, &boundary, &pos, &mut batch);
+                for (p, (bx, by)) in pos.iter().zip(&batch) {
+                    let (sx, sy) = stencil(kernel, &grid, &boundary, *p);
+                    for (b, s) in [(bx, &sx), (by, &sy)] {
+                        assert_eq!((b.n, b.idx), (s.n, s.idx), "{kernel:?} at {p:?}");
+                        let bits = |w: &[f64; 4]| w.map(f64::to_bits);
+                        assert_eq!(bits(&b.w), bits(&s.w), "{kernel:?} weights at {p:?}");
+                    }
                 }
             }
         }

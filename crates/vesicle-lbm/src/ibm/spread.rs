@@ -1,6 +1,6 @@
 //! Spreading node forces to the lattice: F(x) = Σ_k F_k W(x − X_k) (numerics.md §2.2). With
 //! Δx = 1 this is the force per cell, which Guo's scheme takes as the force density.
-use super::{stencil, stencil_into, DeltaKernel, Stencil};
+use super::{stencil, stencils_into, DeltaKernel, Stencil};
 use crate::boundary::Boundary;
 use crate::field::Grid;
 use crate::forcing::ForceField;
@@ -26,8 +26,11 @@ pub(crate) fn spread_keep<T: Real>(
     field: &mut ForceField<T>,
     kept: &mut [(Stencil, Stencil)],
 ) {
-    for ((p, f), k) in m.pos.iter().zip(&m.force).zip(kept.iter_mut()) {
-        stencil_into(kernel, grid, boundary, *p, k);
+    // All stencils first (eight nodes at a time where the CPU allows, `stencils_into`), then
+    // the forces: 1.2 % faster coupled step than node by node (in one process, eleventh
+    // session; docs/performance.md).
+    stencils_into(kernel, grid, boundary, &m.pos, kept);
+    for (f, k) in m.force.iter().zip(kept.iter()) {
         let (sx, sy) = (&k.0, &k.1);
         if sx.n == 4 && sy.n == 4 {
             // The 4-point kernels away from the walls: fixed loops, checks hoisted.
