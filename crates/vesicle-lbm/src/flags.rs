@@ -46,7 +46,7 @@ impl FlagFiller {
             let n = m.pos.len();
             self.crossings.clear();
             for k in 0..n {
-                let (a, b) = (m.pos[k], m.pos[(k + 1) % n]);
+                let (a, b) = (m.pos[k], m.pos[crate::membrane::next(k, n)]);
                 let (lo, hi) = if a[1] < b[1] { (a[1], b[1]) } else { (b[1], a[1]) };
                 let mut j = ceil_i64(lo).max(0);
                 while j < ny && (j as f64) < hi {

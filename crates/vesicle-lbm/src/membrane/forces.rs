@@ -10,7 +10,7 @@
 //! It is the discrete analogue of the Kaoui et al. (PRE 77, 021903 (2008)) force density
 //! f = [κ(c_ss + c³/2) − cζ] n + ζ_s t, conserves momentum and angular momentum to round-off,
 //! and converges at O(ds²). F is the force the membrane exerts on the fluid.
-use super::{Mechanics, Membrane};
+use super::{next, prev, Mechanics, Membrane};
 
 /// Per-segment and per-node scratch of the force pass (allocated once per membrane).
 #[derive(Debug, Clone, Default)]
@@ -35,14 +35,14 @@ impl Membrane {
         let n = self.pos.len();
         let s = &mut self.scratch;
         for j in 0..n {
-            let (a, b) = (self.pos[j], self.pos[(j + 1) % n]);
+            let (a, b) = (self.pos[j], self.pos[next(j, n)]);
             let e = [b[0] - a[0], b[1] - a[1]];
             let l = (e[0] * e[0] + e[1] * e[1]).sqrt();
             s.len[j] = l;
             s.tan[j] = [e[0] / l, e[1] / l];
         }
         for k in 0..n {
-            let km = (k + n - 1) % n;
+            let km = prev(k, n);
             let (tp, tk) = (s.tan[km], s.tan[k]);
             let theta = (tp[0] * tk[1] - tp[1] * tk[0]).atan2(tp[0] * tk[0] + tp[1] * tk[1]);
             s.curv[k] = theta / (0.5 * (s.len[km] + s.len[k]));
@@ -50,7 +50,7 @@ impl Membrane {
         let area_term = -m.kappa_a * (super::shape::polygon_area(&self.pos) - self.area0);
         // Segment resultant R_j = M_j n̂_j + S_j t̂_j; F_k = R_k − R_{k−1} + area term.
         let resultant = |j: usize| -> [f64; 2] {
-            let jp = (j + 1) % n;
+            let jp = next(j, n);
             let (l, t) = (s.len[j], s.tan[j]);
             let (cj, cn) = (s.curv[j], s.curv[jp]);
             let mm = m.kappa * (cn - cj) / l;
@@ -58,14 +58,14 @@ impl Membrane {
             // n̂ = (t_y, −t_x)
             [mm * t[1] + ss * t[0], -mm * t[0] + ss * t[1]]
         };
-        let mut prev = resultant(n - 1);
+        let mut before = resultant(n - 1);
         for k in 0..n {
             let cur = resultant(k);
-            let (xp, xm) = (self.pos[(k + 1) % n], self.pos[(k + n - 1) % n]);
+            let (xp, xm) = (self.pos[next(k, n)], self.pos[prev(k, n)]);
             // ∂A/∂X_k = ½ R_cw(X_{k+1} − X_{k−1}), R_cw(x, y) = (y, −x)
             let da = [0.5 * (xp[1] - xm[1]), -0.5 * (xp[0] - xm[0])];
-            self.force[k] = [cur[0] - prev[0] + area_term * da[0], cur[1] - prev[1] + area_term * da[1]];
-            prev = cur;
+            self.force[k] = [cur[0] - before[0] + area_term * da[0], cur[1] - before[1] + area_term * da[1]];
+            before = cur;
         }
     }
 

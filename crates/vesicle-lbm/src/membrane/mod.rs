@@ -103,7 +103,43 @@ impl Membrane {
     }
 }
 
+/// The node after k on a closed contour of n nodes, (k + 1) mod n without an integer division
+/// (a `%` per node was a division each: 6 in the force pass, per node and step).
+#[inline(always)]
+pub(crate) fn next(k: usize, n: usize) -> usize {
+    if k + 1 == n {
+        0
+    } else {
+        k + 1
+    }
+}
+
+/// The node before k on a closed contour of n nodes, (k + n − 1) mod n.
+#[inline(always)]
+pub(crate) fn prev(k: usize, n: usize) -> usize {
+    if k == 0 {
+        n - 1
+    } else {
+        k - 1
+    }
+}
+
 #[inline]
 pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{next, prev};
+
+    #[test]
+    fn next_and_prev_are_the_cyclic_neighbours() {
+        for n in 1..9 {
+            for k in 0..n {
+                assert_eq!(next(k, n), (k + 1) % n);
+                assert_eq!(prev(k, n), (k + n - 1) % n);
+            }
+        }
+    }
 }

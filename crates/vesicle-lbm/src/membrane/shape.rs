@@ -111,13 +111,13 @@ fn param_at(s: &[f64], target: f64, m: usize) -> f64 {
 /// Signed area ½ Σ (x_k y_{k+1} − x_{k+1} y_k), positive for counter-clockwise nodes.
 pub fn polygon_area(p: &[[f64; 2]]) -> f64 {
     let n = p.len();
-    0.5 * (0..n).map(|k| cross(p[k], p[(k + 1) % n])).sum::<f64>()
+    0.5 * (0..n).map(|k| cross(p[k], p[super::next(k, n)])).sum::<f64>()
 }
 
 /// Perimeter Σ |X_{k+1} − X_k|.
 pub fn polygon_perimeter(p: &[[f64; 2]]) -> f64 {
     let n = p.len();
-    (0..n).map(|k| super::dist(p[k], p[(k + 1) % n])).sum()
+    (0..n).map(|k| super::dist(p[k], p[super::next(k, n)])).sum()
 }
 
 /// Centroid of the enclosed area (Green's theorem).
