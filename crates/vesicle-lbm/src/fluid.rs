@@ -376,6 +376,41 @@ impl<T: Real> Fluid<T> {
         }
     }
 
+    /// [`prefill_velocity`](Self::prefill_velocity) over the blocks of columns the force field
+    /// was written in since it was last cleared (`ForceField::written_runs`): every node an IBM
+    /// stencil of this step reaches, when the forces were spread with the stencils the
+    /// interpolation uses (the coupled step). At R0 = 20 that is about 900 nodes where the
+    /// vesicle's bounding box has 1600, in runs of whole eight-node blocks.
+    pub fn prefill_forced(&mut self) {
+        for y in 0..self.grid.ny {
+            if !self.force.active[y] {
+                continue;
+            }
+            // The runs of one row are few (two or three): gathered first, so that the force
+            // field is not borrowed while the memo is written.
+            let mut runs = [(0usize, 0usize); 8];
+            let mut count = 0;
+            let mut overflow = false;
+            self.force.written_runs(y, |a, len| {
+                if count < runs.len() {
+                    runs[count] = (a, len);
+                    count += 1;
+                } else {
+                    overflow = true;
+                }
+            });
+            for &(a, len) in &runs[..count] {
+                self.prefill_run(y, a, len);
+            }
+            if overflow {
+                // A crowded row: more runs than the array holds; the rest in one pass from the
+                // end of the last gathered run (a few nodes more than needed, the same values).
+                let a = runs[count - 1].0 + runs[count - 1].1;
+                self.prefill_run(y, a, self.grid.nx - a);
+            }
+        }
+    }
+
     /// `prefill_velocity` over columns a..a+len of row y (within 0..nx).
     fn prefill_run(&mut self, y: usize, a: usize, len: usize) {
         let nx = self.grid.nx;

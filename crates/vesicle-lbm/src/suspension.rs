@@ -22,7 +22,6 @@ use crate::ibm::{DeltaKernel, Stencil};
 use crate::membrane::repulsion::{self, Domain, Repulsion};
 use crate::membrane::{Mechanics, Membrane};
 use crate::precision::Real;
-use crate::rounding::floor_i64;
 use serde::{Deserialize, Serialize};
 
 /// The initial fluid state.
@@ -156,7 +155,11 @@ impl<T: Real> Suspension<T> {
         // 3. collide and stream
         let stress = self.fluid.step();
         if !self.membranes.is_empty() {
-            // 4. interpolate the post-stream velocity and move
+            // 4. interpolate the post-stream velocity and move; the fast path computes that
+            // velocity first where the stencils reach (the blocks the spreading wrote)
+            if !reference {
+                self.fluid.prefill_forced();
+            }
             let fluid = &mut self.fluid;
             let mut kept = &self.stencils[..];
             for m in self.membranes.iter_mut() {
@@ -165,14 +168,6 @@ impl<T: Real> Suspension<T> {
                 if reference {
                     interpolate(m, kernel, &grid, &boundary, |x, y| fluid.velocity_memo(x, y));
                 } else {
-                    // Every kernel's stencil of a node at X spans ⌊X⌋ − 1 … ⌊X⌋ + 2 (ibm::kernel).
-                    let b = m.bounds();
-                    fluid.prefill_velocity(
-                        floor_i64(b[0]) - 1,
-                        floor_i64(b[1]) + 2,
-                        floor_i64(b[2]) - 1,
-                        floor_i64(b[3]) + 2,
-                    );
                     interpolate_kept(m, mine, fluid);
                 }
                 for (p, v) in m.pos.iter_mut().zip(&m.vel) {

@@ -6,9 +6,11 @@ use crate::field::Grid;
 use crate::precision::Real;
 
 /// A per-node force density (force per cell, lattice units), with a per-row activity mask so
-/// that rows without force take the force-free kernel, and per row the columns written, so that
-/// clearing touches only those (a vesicle's stencils reach a quarter of a row at R0 = 20 in a
-/// 200-wide box; clearing whole rows was 1.35 % of a coupled f64 step, perf, ninth session).
+/// that rows without force take the force-free kernel, and per row a bit for each block of
+/// `BLOCK` columns written since the last `clear`. Clearing zeroes only those blocks, and the
+/// coupled step computes the post-stream velocity only there (`Fluid::prefill_forced`): the
+/// blocks hold every cell the stencils reach, about 900 of the 1600 cells of a vesicle's
+/// bounding box at R0 = 20 (docs/performance.md).
 #[derive(Debug, Clone)]
 pub struct ForceField<T> {
     /// x component, indexed by `Grid::cell`.
@@ -17,43 +19,94 @@ pub struct ForceField<T> {
     pub(crate) fy: Vec<T>,
     /// Whether any node of the row may carry a force.
     pub(crate) active: Vec<bool>,
-    /// Per row, the first and last column written since the last `clear` (meaningful where
-    /// `active`).
-    cols: Vec<(usize, usize)>,
+    /// Per row, `words_per_row` words of block bits: bit b of word w set when a column of
+    /// block 64w + b (columns BLOCK·(64w + b) …) was written since the last `clear`.
+    blocks: Vec<u64>,
+    words_per_row: usize,
     grid: Grid,
 }
+
+/// Columns per block: one pack of eight lanes in the kernel and the prefill.
+pub(crate) const BLOCK: usize = 8;
 
 impl<T: Real> ForceField<T> {
     /// An all-zero field.
     pub fn new(grid: Grid) -> Self {
+        let words_per_row = grid.nx.div_ceil(BLOCK).div_ceil(64);
         ForceField {
             fx: vec![T::ZERO; grid.cells()],
             fy: vec![T::ZERO; grid.cells()],
             active: vec![false; grid.ny],
-            cols: vec![(usize::MAX, 0); grid.ny],
+            blocks: vec![0; words_per_row * grid.ny],
+            words_per_row,
             grid,
         }
     }
 
-    /// Zeroes the columns that were written, row by row (no allocation).
+    /// Zeroes the blocks that were written, row by row (no allocation).
     pub fn clear(&mut self) {
+        let nx = self.grid.nx;
         for y in 0..self.grid.ny {
-            if self.active[y] {
-                let (lo, hi) = self.cols[y];
-                let cells = self.grid.cell(lo, y)..self.grid.cell(hi, y) + 1;
-                self.fx[cells.clone()].fill(T::ZERO);
-                self.fy[cells].fill(T::ZERO);
-                self.active[y] = false;
-                self.cols[y] = (usize::MAX, 0);
+            if !self.active[y] {
+                continue;
             }
+            for w in 0..self.words_per_row {
+                let mut word = std::mem::take(&mut self.blocks[y * self.words_per_row + w]);
+                while word != 0 {
+                    let b = 64 * w + word.trailing_zeros() as usize;
+                    word &= word - 1;
+                    let (a, e) = (b * BLOCK, ((b + 1) * BLOCK).min(nx));
+                    let cells = self.grid.cell(a, y)..self.grid.cell(0, y) + e;
+                    // A short fixed loop per block, stored inline (a `fill` per row was a
+                    // memset call each).
+                    for c in cells {
+                        self.fx[c] = T::ZERO;
+                        self.fy[c] = T::ZERO;
+                    }
+                }
+            }
+            self.active[y] = false;
         }
     }
 
-    /// Records that columns lo ..= hi of row y are written.
+    /// Calls `run(a, len)` for each run of written blocks of row `y`, as columns a … a + len − 1
+    /// (whole blocks, the last one clipped to the row), in ascending x.
+    #[inline]
+    pub(crate) fn written_runs(&self, y: usize, mut run: impl FnMut(usize, usize)) {
+        if !self.active[y] {
+            return;
+        }
+        let nx = self.grid.nx;
+        let words = &self.blocks[y * self.words_per_row..(y + 1) * self.words_per_row];
+        // The run being grown, in blocks [start, end).
+        let mut open: Option<(usize, usize)> = None;
+        for (w, &word) in words.iter().enumerate() {
+            let mut word = word;
+            while word != 0 {
+                let tz = word.trailing_zeros() as usize;
+                let ones = (!(word >> tz)).trailing_zeros() as usize; // 64 − tz when all ones
+                let (a, e) = (64 * w + tz, 64 * w + tz + ones);
+                open = match open {
+                    Some((oa, oe)) if oe == a => Some((oa, e)),
+                    Some((oa, oe)) => {
+                        run(oa * BLOCK, (oe * BLOCK).min(nx) - oa * BLOCK);
+                        Some((a, e))
+                    }
+                    None => Some((a, e)),
+                };
+                word = if tz + ones >= 64 { 0 } else { word & !(((1u64 << ones) - 1) << tz) };
+            }
+        }
+        if let Some((oa, oe)) = open {
+            run(oa * BLOCK, (oe * BLOCK).min(nx) - oa * BLOCK);
+        }
+    }
+
+    /// Records that column x of row y is written.
     #[inline(always)]
-    fn mark(&mut self, y: usize, lo: usize, hi: usize) {
-        let c = &mut self.cols[y];
-        *c = (c.0.min(lo), c.1.max(hi));
+    fn mark(&mut self, y: usize, x: usize) {
+        let b = x / BLOCK;
+        self.blocks[y * self.words_per_row + b / 64] |= 1 << (b % 64);
         self.active[y] = true;
     }
 
@@ -63,7 +116,7 @@ impl<T: Real> ForceField<T> {
         let c = self.grid.cell(x, y);
         self.fx[c] += T::from_f64(fx);
         self.fy[c] += T::from_f64(fy);
-        self.mark(y, x, x);
+        self.mark(y, x);
     }
 
     /// What sixteen [`add`](Self::add) calls do for a node with a full 4 × 4 stencil (columns
@@ -74,9 +127,6 @@ impl<T: Real> ForceField<T> {
     pub(crate) fn add_block(&mut self, xs: &[usize; 4], wx: &[f64; 4], ys: &[usize; 4], wy: &[f64; 4], f: &[f64; 2]) {
         let nx = self.grid.nx;
         assert!(xs.iter().all(|&x| x < nx));
-        // The columns' range: a stencil across the seam (…, nx − 1, 0, …) spans the whole row.
-        let lo = xs.iter().copied().fold(usize::MAX, usize::min);
-        let hi = xs.iter().copied().fold(0, usize::max);
         for b in 0..4 {
             let y = ys[b];
             let row = y * nx;
@@ -86,7 +136,9 @@ impl<T: Real> ForceField<T> {
                 rx[xs[a]] += T::from_f64(w * f[0]);
                 ry[xs[a]] += T::from_f64(w * f[1]);
             }
-            self.mark(y, lo, hi);
+            for &x in xs {
+                self.mark(y, x);
+            }
         }
     }
 
@@ -114,11 +166,12 @@ mod tests {
     use super::*;
 
     /// `clear` zeroes every node written since the last clear, whether by `add` or by
-    /// `add_block`, also for stencils that wrap across the seam and on grids narrower than a
-    /// stencil, and leaves the rows inactive.
+    /// `add_block`, also for stencils that wrap across the seam, on grids narrower than a
+    /// stencil and on rows of more than one word of blocks, and leaves the rows inactive; before
+    /// that, `written_runs` covers every written node with ascending, disjoint runs inside the row.
     #[test]
-    fn clear_zeroes_every_written_node() {
-        for nx in [3usize, 4, 12] {
+    fn clear_zeroes_every_written_node_and_the_runs_cover_them() {
+        for nx in [3usize, 4, 12, 200, 521] {
             let g = Grid { nx, ny: 5 };
             let mut f = ForceField::<f64>::new(g);
             let w = [0.1, 0.4, 0.4, 0.1];
@@ -127,9 +180,25 @@ mod tests {
                 f.add_block(&xs, &w, &[0, 1, 2, 3], &w, &[1.0, -2.0]);
                 f.add((first + 5) % nx, 4, 0.5, 0.25);
                 assert!((0..5).all(|y| f.row_active(y)));
+                for y in 0..5 {
+                    let mut covered = vec![false; nx];
+                    let mut end = 0;
+                    f.written_runs(y, |a, len| {
+                        assert!(len > 0 && a >= end && a + len <= nx, "run {a}+{len} after {end} in a row of {nx}");
+                        end = a + len;
+                        covered[a..a + len].fill(true);
+                    });
+                    for x in 0..nx {
+                        let written = f.fx[g.cell(x, y)] != 0.0 || f.fy[g.cell(x, y)] != 0.0;
+                        assert!(!written || covered[x], "nx {nx}, first {first}: ({x}, {y}) written, not in a run");
+                    }
+                }
                 f.clear();
                 assert!(f.fx.iter().chain(&f.fy).all(|v| *v == 0.0), "nx {nx}, first column {first}");
                 assert!((0..5).all(|y| !f.row_active(y)));
+                let mut runs = 0;
+                (0..5).for_each(|y| f.written_runs(y, |_, _| runs += 1));
+                assert_eq!(runs, 0, "a cleared field has no written runs");
             }
         }
     }
