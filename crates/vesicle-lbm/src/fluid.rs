@@ -380,7 +380,8 @@ impl<T: Real> Fluid<T> {
     /// was written in since it was last cleared (`ForceField::written_runs`): every node an IBM
     /// stencil of this step reaches, when the forces were spread with the stencils the
     /// interpolation uses (the coupled step). At R0 = 20 that is about 900 nodes where the
-    /// vesicle's bounding box has 1600, in runs of whole eight-node blocks.
+    /// vesicle's bounding box has 1600, in runs of whole eight-node blocks (runs one block
+    /// apart are joined).
     pub fn prefill_forced(&mut self) {
         for y in 0..self.grid.ny {
             if !self.force.active[y] {
@@ -392,7 +393,11 @@ impl<T: Real> Fluid<T> {
             let mut count = 0;
             let mut overflow = false;
             self.force.written_runs(y, |a, len| {
-                if count < runs.len() {
+                if count > 0 && a <= runs[count - 1].0 + runs[count - 1].1 + crate::forcing::BLOCK {
+                    // One unwritten block between two runs: computing its eight nodes costs
+                    // less than setting up another run (cachegrind, eleventh session).
+                    runs[count - 1].1 = a + len - runs[count - 1].0;
+                } else if count < runs.len() {
                     runs[count] = (a, len);
                     count += 1;
                 } else {

@@ -56,12 +56,15 @@ impl<T: Real> ForceField<T> {
                     let b = 64 * w + word.trailing_zeros() as usize;
                     word &= word - 1;
                     let (a, e) = (b * BLOCK, ((b + 1) * BLOCK).min(nx));
-                    let cells = self.grid.cell(a, y)..self.grid.cell(0, y) + e;
-                    // A short fixed loop per block, stored inline (a `fill` per row was a
-                    // memset call each).
-                    for c in cells {
-                        self.fx[c] = T::ZERO;
-                        self.fy[c] = T::ZERO;
+                    let c = self.grid.cell(a, y);
+                    if e - a == BLOCK {
+                        // A whole block: fixed-size stores, inline (a `fill` per row was a
+                        // memset call each).
+                        *<&mut [T; BLOCK]>::try_from(&mut self.fx[c..c + BLOCK]).expect("a block") = [T::ZERO; BLOCK];
+                        *<&mut [T; BLOCK]>::try_from(&mut self.fy[c..c + BLOCK]).expect("a block") = [T::ZERO; BLOCK];
+                    } else {
+                        self.fx[c..c + e - a].fill(T::ZERO);
+                        self.fy[c..c + e - a].fill(T::ZERO);
                     }
                 }
             }
