@@ -174,6 +174,7 @@ fn bench_coupled_prints_the_median_ratio_of_interleaved_blocks() {
     let (r, lo, hi) =
         (v["ratio"].as_f64().unwrap(), v["ratio_min"].as_f64().unwrap(), v["ratio_max"].as_f64().unwrap());
     assert!(r > 0.0 && lo <= r && r <= hi, "{v}");
+    assert!(v["ratio_best"].as_f64().is_some_and(|b| b > 0.0), "{v}");
     assert!(v["coupled_mlups"].as_f64().unwrap() > 0.0 && v["kernel_mlups"].as_f64().unwrap() > 0.0);
     assert_eq!((v["lx"].as_u64(), v["ly"].as_u64()), (Some(48), Some(48)), "{v}");
 }

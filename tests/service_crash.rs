@@ -97,7 +97,9 @@ fn six_sigkills_at_random_moments_leave_every_job_succeeded_and_bit_identical() 
     let (st, v) = post(
         &url,
         "/api/sweeps",
-        &json!({"name": "kills", "base": tiny_base(150.0), "axes": {"lambda": [1.0, 4.0, 16.0]}}),
+        // Long enough to outlast six kills with a margin: at strain 150 a fast host finished
+        // the sweep after four (CI, eleventh session).
+        &json!({"name": "kills", "base": tiny_base(300.0), "axes": {"lambda": [1.0, 4.0, 16.0]}}),
     );
     assert_eq!(st, 201, "{v}");
     let sweep_id = v["id"].as_str().unwrap().to_string();

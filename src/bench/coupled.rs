@@ -34,6 +34,10 @@ pub struct CoupledReport {
     pub ratio: f64,
     pub ratio_min: f64,
     pub ratio_max: f64,
+    /// The fastest coupled block's MLUPS over the fastest kernel block's: each side at its
+    /// least disturbed. A second estimator next to the median: on this shared host it moved
+    /// less between runs than the median of the pairs (eleventh session).
+    pub ratio_best: f64,
 }
 
 /// Steps a fluid-only periodic box (the reference the ratio is taken against).
@@ -133,6 +137,8 @@ pub fn measure(params: Params, rounds: usize) -> anyhow::Result<CoupledReport> {
         !obs.coupled.is_empty(),
         "the run ended before a second sample: raise strain_end or lower --rounds"
     );
+    let best = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let ratio_best = best(&obs.coupled) / best(&obs.bare);
     let mut ratios: Vec<f64> = obs.coupled.iter().zip(&obs.bare).map(|(c, k)| c / k).collect();
     let ratio = median(&mut ratios);
     Ok(CoupledReport {
@@ -147,6 +153,7 @@ pub fn measure(params: Params, rounds: usize) -> anyhow::Result<CoupledReport> {
         ratio,
         ratio_min: ratios[0],
         ratio_max: ratios[ratios.len() - 1],
+        ratio_best,
     })
 }
 

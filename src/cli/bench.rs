@@ -374,8 +374,8 @@ fn coupled(a: &CoupledArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&r)?);
     } else {
         println!(
-            "{}×{} {} ({}), {} block pairs of {} steps: coupled {:.1} MLUPS, kernel {:.1} MLUPS, ratio {:.3} (median; {:.3}–{:.3})",
-            r.lx, r.ly, r.precision, r.simd, r.rounds, r.block_steps, r.coupled_mlups, r.kernel_mlups, r.ratio, r.ratio_min, r.ratio_max
+            "{}×{} {} ({}), {} block pairs of {} steps: coupled {:.1} MLUPS, kernel {:.1} MLUPS, ratio {:.3} (median; {:.3}–{:.3}; fastest blocks {:.3})",
+            r.lx, r.ly, r.precision, r.simd, r.rounds, r.block_steps, r.coupled_mlups, r.kernel_mlups, r.ratio, r.ratio_min, r.ratio_max, r.ratio_best
         );
     }
     Ok(())
