@@ -35,8 +35,9 @@ pub struct CoupledReport {
     pub ratio_min: f64,
     pub ratio_max: f64,
     /// The fastest coupled block's MLUPS over the fastest kernel block's: each side at its
-    /// least disturbed. A second estimator next to the median: on this shared host it moved
-    /// less between runs than the median of the pairs (eleventh session).
+    /// least disturbed, a second estimator next to the median of the pairs. On this shared
+    /// host it scattered between runs about as much as the median (0.806–0.843 in four runs,
+    /// eleventh session).
     pub ratio_best: f64,
 }
 
