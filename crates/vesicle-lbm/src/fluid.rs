@@ -138,6 +138,9 @@ pub struct Fluid<T: Real> {
     pool: Option<rayon::ThreadPool>,
     path: KernelPath,
     steps: u64,
+    /// Memo entries a full 4 × 4 interpolation stencil found stale and computed on demand
+    /// (`prefill_misses`).
+    prefill_misses: u64,
 }
 
 impl<T: Real> Fluid<T> {
@@ -194,6 +197,7 @@ impl<T: Real> Fluid<T> {
             pool,
             path: KernelPath::detect_for::<T>(cfg.collision),
             steps: 0,
+            prefill_misses: 0,
         };
         fluid.ensure_second_buffer();
         Ok(fluid)
@@ -348,7 +352,15 @@ impl<T: Real> Fluid<T> {
     #[cold]
     #[inline(never)]
     fn velocity_memo_miss(&mut self, x: usize, y: usize) -> (f64, f64) {
+        self.prefill_misses += 1;
         self.velocity_memo(x, y)
+    }
+
+    /// How many nodes of full 4 × 4 interpolation stencils were not prefilled, since
+    /// construction: computed one by one on demand (the same values, slowly). The coupled
+    /// step's prefill of the written blocks leaves none (`tests/vesicle_coupling.rs`).
+    pub fn prefill_misses(&self) -> u64 {
+        self.prefill_misses
     }
 
     /// Fills the velocity memo for the box of columns `x0..=x1` and rows `y0..=y1` (both

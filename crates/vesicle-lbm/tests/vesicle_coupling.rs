@@ -278,9 +278,10 @@ fn crowded<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: DeltaKernel)
 
 #[test]
 fn the_coupled_step_equals_its_reference_path_bit_for_bit() {
-    // `step` culls the repulsion's node pairs, keeps the spreading stencils for the
-    // interpolation and prefills the velocities of each vesicle's box row by row (inside the
-    // one-buffer sweep, or after the two-buffer one); `step_reference` does none of that. 400 steps: the repulsion is active from the start
+    // `step` culls the repulsion's node pairs, computes the stencils eight nodes at a time,
+    // keeps them for the interpolation and prefills the velocities of the blocks the
+    // spreading wrote (`Fluid::prefill_forced`); `step_reference` does none of that. 400
+    // steps: the repulsion is active from the start
     // (centres 11.5 apart for axes of about 2 × 6.1) and the vesicles move by a node gap.
     // Channel and periodic box (rows wrap), f64 and f32.
     // Peskin4 stencils are 4 × 4 (the fixed spreading and interpolation loops); peskin3's
@@ -318,6 +319,11 @@ fn same_as_reference<T: vesicle_lbm::precision::Real>(periodic: bool, kernel: De
     for _ in 0..400 {
         let (a, b) = (fast.step(), slow.step_reference());
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    }
+    // Every node a full stencil read was prefilled: none computed on demand (the peskin3
+    // stencils take the general loops, which do not count).
+    if kernel == DeltaKernel::Peskin4 {
+        assert_eq!(fast.fluid().prefill_misses(), 0, "stencil nodes outside the prefilled blocks");
     }
     let bits = |s: &Suspension<T>| -> Vec<u64> {
         let mut v: Vec<u64> = s.fluid().populations().iter().map(|x| x.to_f64().to_bits()).collect();
