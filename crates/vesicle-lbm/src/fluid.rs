@@ -320,7 +320,7 @@ impl<T: Real> Fluid<T> {
     /// Σ_b Σ_a wx[a]·wy[b]·u(xs[a], ys[b]) over a full 4 × 4 stencil, u from
     /// [`velocity_memo`](Self::velocity_memo): the loops of `ibm::interpolate`'s node sum
     /// (rows outer, the same products and order, so the same bits) with the index checks made
-    /// once per node. Memo entries missing from the prefilled box are computed on demand.
+    /// once per node. Memo entries not prefilled (`prefill_forced`) are computed on demand.
     #[inline]
     pub(crate) fn interpolate_block(
         &mut self,
@@ -347,8 +347,8 @@ impl<T: Real> Fluid<T> {
         u
     }
 
-    /// `velocity_memo` out of line, for the rare node outside the prefilled box (keeps the
-    /// interpolation loop small).
+    /// `velocity_memo` out of line, for a node the prefill did not cover (none in the coupled
+    /// step; keeps the interpolation loop small).
     #[cold]
     #[inline(never)]
     fn velocity_memo_miss(&mut self, x: usize, y: usize) -> (f64, f64) {
@@ -366,10 +366,10 @@ impl<T: Real> Fluid<T> {
     /// Fills the velocity memo for the box of columns `x0..=x1` and rows `y0..=y1` (both
     /// unwrapped: wrapped here, a box as wide as the grid covers whole rows), with the values
     /// `velocity_memo` would compute: the same expression, node by node, in the same order,
-    /// but row by row over contiguous runs, so that the compiler vectorises it. The IBM
-    /// interpolation of a crowded suspension gathers more stencil nodes than a box holds, and
-    /// the scalar gather was 20 % of such a step. Nodes outside the box still work, computed
-    /// on demand by `velocity_memo`.
+    /// but row by row over contiguous runs, so that the compiler vectorises it (node by node
+    /// the gather was 20 % of a crowded step). The Mach guard's `max_speed_memo` fills the
+    /// whole grid with it; the coupled step fills only the written force blocks
+    /// (`prefill_forced`). Nodes outside still work, computed on demand by `velocity_memo`.
     pub fn prefill_velocity(&mut self, x0: i64, x1: i64, y0: i64, y1: i64) {
         let (nx, ny) = (self.grid.nx as i64, self.grid.ny as i64);
         if x1 < x0 || y1 < y0 {
