@@ -339,13 +339,38 @@ impl KernelPath {
     }
 }
 
+/// A local that makes the AVX2 row's stack frame start on a page boundary (`row_avx2`).
+#[cfg(target_arch = "x86_64")]
+#[repr(C, align(4096))]
+struct PageAligned([u8; 8]);
+
+/// The row with AVX2 and FMA, in a stack frame aligned to 4 KiB.
+///
+/// Why the alignment: with 16 vector registers the row spills to the stack inside its inner
+/// loop, and its speed depended on where the frame fell within a page. With a caller's stack
+/// offset varied in steps of 256 bytes (`examples/stack_offset.rs`), 6 of 16 offsets ran the
+/// 200² f64 TRT box at 140–160 MLUPS against about 180, the same offsets in every process;
+/// perf put the lost time on one spill reload (`vmovupd 0x410(%rsp)`: 45 % of the row's
+/// samples at a bad offset, none at a good one). The stack's place within its page is
+/// randomised per process, so each process drew its own speed: `bench kernel` gave 156–195
+/// MLUPS and `bench coupled`, whose two sides drew separately, ratios of 0.70–1.21
+/// (twelfth session, docs/performance.md). An over-aligned local makes the compiler realign
+/// the frame, so the spill slots sit at the same page offsets in every process and behind
+/// every caller; at this binary's offsets all 16 caller offsets ran at 181–193 MLUPS.
+/// Cost: an `and` of the stack pointer per row. Not done for AVX-512, whose host was not
+/// available to check that its fixed offsets are good ones.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
-    update_row::<T, C, FORCED, CONTRAST>(inp, out)
+    let page = PageAligned([0; 8]);
+    // Kept alive across the call so that the realigned frame is not optimised away.
+    std::hint::black_box(&page);
+    let r = update_row::<T, C, FORCED, CONTRAST>(inp, out);
+    std::hint::black_box(&page);
+    r
 }
 
 #[cfg(target_arch = "x86_64")]
