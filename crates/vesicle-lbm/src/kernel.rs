@@ -126,12 +126,19 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
 /// 150–200 MLUPS against 210–250 at 200² (register pressure: 9 populations × 16 lanes plus the
 /// temporaries of TRT). Retried on the AVX-512 path alone with the current kernel (sixth
 /// session of 2026-12-13): slower in every interleaved pair, by about 25 % at 200² (docs/performance.md).
+/// The AVX2 path packs f64 in `AVX2_F64_LANES` instead (`row_avx2`).
 const LANES: usize = 8;
+
+/// Lanes per f64 pack on the AVX2 path: one 256-bit register. With 8 lanes each of the nine
+/// populations took two of the sixteen registers, and the row reloaded spilled vectors inside
+/// its loop; with 4 the f64 TRT box ran 1.11–1.15× faster on a Zen 3 (twelfth session,
+/// docs/performance.md). The bits are the same: the lanes are independent nodes.
+const AVX2_F64_LANES: usize = 4;
 
 /// The fast update of one row (see the module doc). Returns the x-momentum given to a wall by
 /// this row's wall links (0 elsewhere).
 #[inline(always)]
-pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
+pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const L: usize>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
@@ -145,19 +152,19 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
     // Rows next to a moving wall add Ladd's term; elsewhere the populations are copied as they
     // are (the reference path follows the same rule, so the bits agree).
     let wall = links.iter().any(|l| l.add != 0.0);
-    if nx >= LANES + 2 {
-        let mut addp = [Pack::<T, LANES>::ZERO; Q];
+    if nx >= L + 2 {
+        let mut addp = [Pack::<T, L>::ZERO; Q];
         for q in 0..Q {
             addp[q] = Pack::splat(add[q]);
         }
         let rin = Pack::rates(inp.rates_in);
         let rout = Pack::rates(inp.rates_out);
-        let body = (Pack::<T, LANES>::splat(inp.body.0), Pack::<T, LANES>::splat(inp.body.1));
+        let body = (Pack::<T, L>::splat(inp.body.0), Pack::<T, L>::splat(inp.body.1));
         let no_body = inp.body.0 == T::ZERO && inp.body.1 == T::ZERO;
         // Interior columns 1 … nx−2 in packs; the last pack is shifted left to end at nx−2 and
         // overlaps the one before it, recomputing a few columns from the same inputs (same
         // bits), so there is no scalar tail.
-        let last = nx - 1 - LANES;
+        let last = nx - 1 - L;
         // Raw run pointers, checked once here, so that the hot loop has no bounds checks and
         // keeps 18 pointers in registers instead of 18 slices (pointer + length) on the stack.
         // Column x of direction q reads element x − dx of its source run; for x in 1 … nx−2
@@ -180,10 +187,10 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
         let mut start = 1;
         loop {
             let x0 = start.min(last);
-            let mut h = [Pack::<T, LANES>::ZERO; Q];
+            let mut h = [Pack::<T, L>::ZERO; Q];
             for q in 0..Q {
-                // SAFETY: x0 − dx ≥ 0 and x0 − dx + LANES ≤ nx (see above).
-                h[q] = Pack(unsafe { src[q].add(x0).cast::<[T; LANES]>().read_unaligned() });
+                // SAFETY: x0 − dx ≥ 0 and x0 − dx + L ≤ nx (see above).
+                h[q] = Pack(unsafe { src[q].add(x0).cast::<[T; L]>().read_unaligned() });
             }
             if wall {
                 for q in 0..Q {
@@ -191,10 +198,10 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
                 }
             }
             let r = if CONTRAST {
-                // SAFETY: x0 + LANES ≤ nx ≤ inside.len() (asserted above). A raw read: the
+                // SAFETY: x0 + L ≤ nx ≤ inside.len() (asserted above). A raw read: the
                 // `from_fn` closure that built this mask was not inlined (8 % of the coupled
                 // step in a profile) and lost the caller's target features.
-                let flags: [u8; LANES] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; LANES]>().read_unaligned() };
+                let flags: [u8; L] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; L]>().read_unaligned() };
                 if flags.iter().all(|f| *f == 0) {
                     // Most packs lie wholly outside every vesicle: no blend.
                     rout
@@ -212,25 +219,25 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
                     // the other packs collide without the Guo terms. With F = 0 those terms
                     // are exact zeros and J = j, so the bits are the same (the reference path
                     // runs every row forced; `tests/kernel_equivalence.rs`).
-                    C::collide::<Pack<T, LANES>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
+                    C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
                 } else {
-                    C::collide::<Pack<T, LANES>, true>(&mut h, fx + body.0, fy + body.1, &r);
+                    C::collide::<Pack<T, L>, true>(&mut h, fx + body.0, fy + body.1, &r);
                 }
             } else {
-                C::collide::<Pack<T, LANES>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
+                C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
             }
             for q in 0..Q {
-                // SAFETY: x0 + LANES ≤ nx − 1, inside run q of `out`.
-                unsafe { dst[q].add(x0).cast::<[T; LANES]>().write_unaligned(h[q].0) };
+                // SAFETY: x0 + L ≤ nx − 1, inside run q of `out`.
+                unsafe { dst[q].add(x0).cast::<[T; L]>().write_unaligned(h[q].0) };
             }
             if x0 == last {
                 break;
             }
-            // After the first pack (columns 1 … LANES), continue at column LANES so that the
+            // After the first pack (columns 1 … L), continue at column L so that the
             // stores, and the loads of the directions with c_x = 0, start on a multiple of the
             // pack width: with rows a multiple of 8 nodes long in a 64-byte aligned buffer they
-            // then do not straddle cache lines. Column LANES is computed twice (same bits).
-            start = if start == 1 { LANES } else { start + LANES };
+            // then do not straddle cache lines. Column L is computed twice (same bits).
+            start = if start == 1 { L } else { start + L };
         }
         for x in [0, nx - 1] {
             update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
@@ -356,9 +363,10 @@ struct PageAligned([u8; 8]);
 /// MLUPS and `bench coupled`, whose two sides drew separately, ratios of 0.70–1.21
 /// (twelfth session, docs/performance.md). An over-aligned local makes the compiler realign
 /// the frame, so the spill slots sit at the same page offsets in every process and behind
-/// every caller; at this binary's offsets all 16 caller offsets ran at 181–193 MLUPS.
-/// Cost: an `and` of the stack pointer per row. Not done for AVX-512, whose host was not
-/// available to check that its fixed offsets are good ones.
+/// every caller; at that build's offsets all 16 caller offsets ran at 181–193 MLUPS, and with
+/// the four-lane f64 packs since (`AVX2_F64_LANES`) at 205–208. Cost: an `and` of the stack
+/// pointer per row. Not done for AVX-512, whose host was not available to check that its
+/// fixed offsets are good ones.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
@@ -368,7 +376,12 @@ unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool
     let page = PageAligned([0; 8]);
     // Kept alive across the call so that the realigned frame is not optimised away.
     std::hint::black_box(&page);
-    let r = update_row::<T, C, FORCED, CONTRAST>(inp, out);
+    // f64 in one register per pack (`AVX2_F64_LANES`); the branch is resolved at compile time.
+    let r = if std::mem::size_of::<T>() == 8 {
+        update_row::<T, C, FORCED, CONTRAST, AVX2_F64_LANES>(inp, out)
+    } else {
+        update_row::<T, C, FORCED, CONTRAST, LANES>(inp, out)
+    };
     std::hint::black_box(&page);
     r
 }
@@ -379,7 +392,7 @@ unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bo
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
-    update_row::<T, C, FORCED, CONTRAST>(inp, out)
+    update_row::<T, C, FORCED, CONTRAST, LANES>(inp, out)
 }
 
 /// Updates one row with the chosen path.
@@ -398,7 +411,7 @@ pub(crate) fn dispatch<T: Real, C: Collide, const FORCED: bool, const CONTRAST: 
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
         KernelPath::Avx2 => unsafe { row_avx2::<T, C, FORCED, CONTRAST>(inp, out) },
-        _ => update_row::<T, C, FORCED, CONTRAST>(inp, out),
+        _ => update_row::<T, C, FORCED, CONTRAST, LANES>(inp, out),
     }
 }
 

@@ -78,7 +78,9 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
 fn check<T: Real + PartialEq>() {
     let channel = Boundary::Channel { lat_u_wall: 0.05 };
     // In x — 200: many packs and an overlapping last one; 17: two overlapping packs; 10:
-    // exactly one (LANES + 2); 9, 5, 2: too narrow for a pack (all columns wrapped). In y — a
+    // exactly one pack of eight lanes (8 + 2); 9, 6, 5, 2: too narrow for eight lanes (all
+    // columns wrapped). The four f64 lanes of AVX2: one pack at 6, overlapping ones at 9, 10
+    // and 17, none at 5 and 2. In y — a
     // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
     // seam), of 3 (row 2 overwrites row 0, which it then reads across the seam from the
     // saved copy), of 2 and of 1 (every neighbour a seam row, nothing overwritten that is
@@ -86,7 +88,7 @@ fn check<T: Real + PartialEq>() {
     // grids only with packs in x (nx ≥ 10): the narrow ones add no row handling the 23-row
     // grids do not test.
     let mut scenes = Vec::new();
-    for nx in [200usize, 17, 10, 9, 5, 2] {
+    for nx in [200usize, 17, 10, 9, 6, 5, 2] {
         for (ny, boundary) in [
             (23, channel),
             (23, Boundary::PeriodicBox),
