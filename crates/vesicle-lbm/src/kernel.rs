@@ -11,7 +11,8 @@
 //!
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
-//! - `update_row`: the interior columns in packs of 8 neighbouring nodes (`simd::Pack`): load
+//! - `update_row`: the interior columns in packs of 8 neighbouring nodes (4 for f64 on AVX2,
+//!   `AVX2_F64_LANES`; `simd::Pack`): load
 //!   one pack per direction straight from its source run, collide the pack (the same generic
 //!   collision code, instantiated lane-wise), store one pack per direction into the
 //!   destination. Raw run pointers checked once per row keep bounds checks and slice lengths
@@ -360,7 +361,7 @@ struct PageAligned([u8; 8]);
 /// perf put the lost time on one spill reload (`vmovupd 0x410(%rsp)`: 45 % of the row's
 /// samples at a bad offset, none at a good one). The stack's place within its page is
 /// randomised per process, so each process drew its own speed: `bench kernel` gave 156–195
-/// MLUPS and `bench coupled`, whose two sides drew separately, ratios of 0.70–1.21
+/// MLUPS and `bench coupled`, whose two sides drew separately, ratios of 0.66–1.21
 /// (twelfth session, docs/performance.md). An over-aligned local makes the compiler realign
 /// the frame, so the spill slots sit at the same page offsets in every process and behind
 /// every caller; at that build's offsets all 16 caller offsets ran at 181–193 MLUPS, and with

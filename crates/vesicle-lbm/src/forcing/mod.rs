@@ -26,7 +26,8 @@ pub struct ForceField<T> {
     grid: Grid,
 }
 
-/// Columns per block: one pack of eight lanes in the kernel and the prefill.
+/// Columns per block: one pack of eight lanes in the kernel (two of four for f64 on AVX2) and
+/// the prefill.
 pub(crate) const BLOCK: usize = 8;
 
 impl<T: Real> ForceField<T> {
