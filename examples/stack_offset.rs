@@ -23,7 +23,7 @@ struct PageAligned([u8; 64]);
 #[inline(never)]
 fn padded<T: Real, const N: usize>(f: &mut Fluid<T>) -> (f64, usize) {
     let pad = [0u8; N];
-    black_box(&pad);
+    // Through `black_box`, so that the pad (and with it the lowered frame) is kept.
     let offset = black_box(&pad) as *const [u8; N] as usize % 4096;
     let t = Instant::now();
     for _ in 0..STEPS {
