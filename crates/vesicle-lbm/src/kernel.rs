@@ -15,7 +15,9 @@
 //!   `AVX2_F64_LANES`; `simd::Pack`): load
 //!   one pack per direction straight from its source run, collide the pack (the same generic
 //!   collision code, instantiated lane-wise), store one pack per direction into the
-//!   destination. Raw run pointers checked once per row keep bounds checks and slice lengths
+//!   destination. On the AVX2 path TRT reads the runs through `Streams` instead: each
+//!   population is loaded again where the collision needs it a second time, and each pair is
+//!   stored as soon as it is relaxed, so that fewer packs stay live across the division. Raw run pointers checked once per row keep bounds checks and slice lengths
 //!   out of the loop. The last pack overlaps the one before it instead of leaving a scalar
 //!   tail; the two edge columns take the wrapped path. This replaced a chunked kernel that
 //!   staged every chunk in a stack buffer (118 → 121–146 MLUPS f64 TRT at 200²,
@@ -29,7 +31,7 @@
 //! Fast paths (DESIGN.md §6) are compile-time variants: `FORCED = false` skips the Guo terms
 //! for rows without force, `CONTRAST = false` skips the flag read when τ is uniform.
 use crate::boundary::Link;
-use crate::collision::{Collide, CollisionKind, Rates};
+use crate::collision::{Collide, CollisionKind, Populations, Rates};
 use crate::field::Grid;
 use crate::lattice::d2q9::{CX, Q};
 use crate::precision::Real;
@@ -136,10 +138,49 @@ const LANES: usize = 8;
 /// docs/performance.md). The bits are the same: the lanes are independent nodes.
 const AVX2_F64_LANES: usize = 4;
 
+/// One pack of nodes read from the source runs and written to the destination runs
+/// (`Populations`). A population is loaded again each time the collision asks for it: after the
+/// first store of the pack the compiler cannot tell the destination from the sources, so it
+/// reloads from L1 instead of keeping all nine populations (and their pair sums) alive across
+/// the division, which spilled them to the stack (the AVX2 row had 13 spill stores per pack).
+struct Streams<'a, T, const L: usize, const WALL: bool> {
+    src: &'a [*const T; Q],
+    dst: &'a [*mut T; Q],
+    x0: usize,
+    add: &'a [Pack<T, L>; Q],
+}
+
+impl<T: Real, const L: usize, const WALL: bool> Populations<Pack<T, L>> for Streams<'_, T, L, WALL> {
+    #[inline(always)]
+    fn get(&self, q: usize) -> Pack<T, L> {
+        // SAFETY: x0 − dx ≥ 0 and x0 − dx + L ≤ nx (`update_row`).
+        let v = Pack(unsafe { self.src[q].add(self.x0).cast::<[T; L]>().read_unaligned() });
+        // A compile-time branch: a run-time one in every load split the loop into blocks and
+        // the compiler assembled the reloaded packs lane by lane.
+        if WALL {
+            v + self.add[q]
+        } else {
+            v
+        }
+    }
+    #[inline(always)]
+    fn set(&mut self, q: usize, v: Pack<T, L>) {
+        // SAFETY: x0 + L ≤ nx − 1, inside run q of `out` (`update_row`).
+        unsafe { self.dst[q].add(self.x0).cast::<[T; L]>().write_unaligned(v.0) };
+    }
+}
+
 /// The fast update of one row (see the module doc). Returns the x-momentum given to a wall by
 /// this row's wall links (0 elsewhere).
 #[inline(always)]
-pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const L: usize>(
+pub(crate) fn update_row<
+    T: Real,
+    C: Collide,
+    const FORCED: bool,
+    const CONTRAST: bool,
+    const L: usize,
+    const RELOAD: bool,
+>(
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
@@ -185,9 +226,73 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
             }
             d
         };
-        let mut start = 1;
-        loop {
-            let x0 = start.min(last);
+        let ctx =
+            PackLoop { inp, src: &src, dst: &dst, addp: &addp, rin: &rin, rout: &rout, body, no_body, wall, last };
+        // With `RELOAD` the row is unswitched on `wall`, so that each load of a population is
+        // one vector load (`Streams::get`); the row that keeps its packs tests it once per pack.
+        match (RELOAD, wall) {
+            (true, false) => pack_loop::<T, C, FORCED, CONTRAST, L, false, true>(&ctx),
+            (true, true) => pack_loop::<T, C, FORCED, CONTRAST, L, true, true>(&ctx),
+            (false, _) => pack_loop::<T, C, FORCED, CONTRAST, L, false, false>(&ctx),
+        }
+        for x in [0, nx - 1] {
+            update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
+        }
+    } else {
+        for x in 0..nx {
+            update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
+        }
+    }
+    wall_momentum(runs, links, nx)
+}
+
+/// What the pack loop of one row reads (`update_row` checks the pointers once per row).
+struct PackLoop<'a, T: Real, const L: usize> {
+    inp: &'a RowInputs<'a, T>,
+    src: &'a [*const T; Q],
+    dst: &'a [*mut T; Q],
+    addp: &'a [Pack<T, L>; Q],
+    rin: &'a Rates<Pack<T, L>>,
+    rout: &'a Rates<Pack<T, L>>,
+    body: (Pack<T, L>, Pack<T, L>),
+    no_body: bool,
+    wall: bool,
+    last: usize,
+}
+
+/// The interior columns of one row in packs of `L` (see `update_row`). `RELOAD`: the collision
+/// reads and writes the runs through `Streams`; `WALL` (with `RELOAD` only) adds Ladd's term.
+#[inline(always)]
+fn pack_loop<
+    T: Real,
+    C: Collide,
+    const FORCED: bool,
+    const CONTRAST: bool,
+    const L: usize,
+    const WALL: bool,
+    const RELOAD: bool,
+>(
+    c: &PackLoop<'_, T, L>,
+) {
+    let PackLoop { inp, src, dst, addp, rin, rout, body, no_body, wall, last } = *c;
+    let mut start = 1;
+    loop {
+        let x0 = start.min(last);
+        let r = if CONTRAST {
+            // SAFETY: x0 + L ≤ nx ≤ inside.len() (asserted above). A raw read: the
+            // `from_fn` closure that built this mask was not inlined (8 % of the coupled
+            // step in a profile) and lost the caller's target features.
+            let flags: [u8; L] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; L]>().read_unaligned() };
+            if flags.iter().all(|f| *f == 0) {
+                // Most packs lie wholly outside every vesicle: no blend.
+                *rout
+            } else {
+                Pack::select_rates(&flags, rin, rout)
+            }
+        } else {
+            *rout
+        };
+        if !RELOAD {
             let mut h = [Pack::<T, L>::ZERO; Q];
             for q in 0..Q {
                 // SAFETY: x0 − dx ≥ 0 and x0 − dx + L ≤ nx (see above).
@@ -198,28 +303,11 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
                     h[q] += addp[q];
                 }
             }
-            let r = if CONTRAST {
-                // SAFETY: x0 + L ≤ nx ≤ inside.len() (asserted above). A raw read: the
-                // `from_fn` closure that built this mask was not inlined (8 % of the coupled
-                // step in a profile) and lost the caller's target features.
-                let flags: [u8; L] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; L]>().read_unaligned() };
-                if flags.iter().all(|f| *f == 0) {
-                    // Most packs lie wholly outside every vesicle: no blend.
-                    rout
-                } else {
-                    Pack::select_rates(&flags, &rin, &rout)
-                }
-            } else {
-                rout
-            };
             if FORCED {
                 let fx = Pack::load(&inp.fx[x0..]);
                 let fy = Pack::load(&inp.fy[x0..]);
                 if no_body && Pack::both_zero(fx, fy) {
-                    // A forced row is forced only near a membrane (a few packs of the row):
-                    // the other packs collide without the Guo terms. With F = 0 those terms
-                    // are exact zeros and J = j, so the bits are the same (the reference path
-                    // runs every row forced; `tests/kernel_equivalence.rs`).
+                    // Force-free packs of a forced row: see the `RELOAD` branch below.
                     C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
                 } else {
                     C::collide::<Pack<T, L>, true>(&mut h, fx + body.0, fy + body.1, &r);
@@ -231,24 +319,33 @@ pub(crate) fn update_row<T: Real, C: Collide, const FORCED: bool, const CONTRAST
                 // SAFETY: x0 + L ≤ nx − 1, inside run q of `out`.
                 unsafe { dst[q].add(x0).cast::<[T; L]>().write_unaligned(h[q].0) };
             }
-            if x0 == last {
-                break;
+        } else {
+            let mut h = Streams::<T, L, WALL> { src, dst, x0, add: addp };
+            if FORCED {
+                let fx = Pack::load(&inp.fx[x0..]);
+                let fy = Pack::load(&inp.fy[x0..]);
+                if no_body && Pack::both_zero(fx, fy) {
+                    // A forced row is forced only near a membrane (a few packs of the row):
+                    // the other packs collide without the Guo terms. With F = 0 those terms
+                    // are exact zeros and J = j, so the bits are the same (the reference path
+                    // runs every row forced; `tests/kernel_equivalence.rs`).
+                    C::collide_with::<Pack<T, L>, _, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
+                } else {
+                    C::collide_with::<Pack<T, L>, _, true>(&mut h, fx + body.0, fy + body.1, &r);
+                }
+            } else {
+                C::collide_with::<Pack<T, L>, _, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
             }
-            // After the first pack (columns 1 … L), continue at column L so that the
-            // stores, and the loads of the directions with c_x = 0, start on a multiple of the
-            // pack width: with rows a multiple of 8 nodes long in a 64-byte aligned buffer they
-            // then do not straddle cache lines. Column L is computed twice (same bits).
-            start = if start == 1 { L } else { start + L };
         }
-        for x in [0, nx - 1] {
-            update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
+        if x0 == last {
+            break;
         }
-    } else {
-        for x in 0..nx {
-            update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
-        }
+        // After the first pack (columns 1 … L), continue at column L so that the
+        // stores, and the loads of the directions with c_x = 0, start on a multiple of the
+        // pack width: with rows a multiple of 8 nodes long in a 64-byte aligned buffer they
+        // then do not straddle cache lines. Column L is computed twice (same bits).
+        start = if start == 1 { L } else { start + L };
     }
-    wall_momentum(runs, links, nx)
 }
 
 /// Momentum exchange with the walls (numerics.md §4a): for every reflected link, the wall takes
@@ -377,11 +474,13 @@ unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool
     let page = PageAligned([0; 8]);
     // Kept alive across the call so that the realigned frame is not optimised away.
     std::hint::black_box(&page);
-    // f64 in one register per pack (`AVX2_F64_LANES`); the branch is resolved at compile time.
-    let r = if std::mem::size_of::<T>() == 8 {
-        update_row::<T, C, FORCED, CONTRAST, AVX2_F64_LANES>(inp, out)
-    } else {
-        update_row::<T, C, FORCED, CONTRAST, LANES>(inp, out)
+    // f64 in one register per pack (`AVX2_F64_LANES`), and the collision's choice of reloads
+    // (`Collide::RELOADS_ON_AVX2`): the match is resolved at compile time.
+    let r = match (std::mem::size_of::<T>() == 8, C::RELOADS_ON_AVX2) {
+        (true, true) => update_row::<T, C, FORCED, CONTRAST, AVX2_F64_LANES, true>(inp, out),
+        (true, false) => update_row::<T, C, FORCED, CONTRAST, AVX2_F64_LANES, false>(inp, out),
+        (false, true) => update_row::<T, C, FORCED, CONTRAST, LANES, true>(inp, out),
+        (false, false) => update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out),
     };
     std::hint::black_box(&page);
     r
@@ -393,7 +492,7 @@ unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bo
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
-    update_row::<T, C, FORCED, CONTRAST, LANES>(inp, out)
+    update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out)
 }
 
 /// Updates one row with the chosen path.
@@ -412,7 +511,7 @@ pub(crate) fn dispatch<T: Real, C: Collide, const FORCED: bool, const CONTRAST: 
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above.
         KernelPath::Avx2 => unsafe { row_avx2::<T, C, FORCED, CONTRAST>(inp, out) },
-        _ => update_row::<T, C, FORCED, CONTRAST, LANES>(inp, out),
+        _ => update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out),
     }
 }
 

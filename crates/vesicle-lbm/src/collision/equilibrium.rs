@@ -35,7 +35,8 @@ pub struct PairMoments<T> {
 
 /// The pair sums, differences and moments of `h`.
 #[inline(always)]
-pub fn pair_moments<T: Real>(h: &[T; Q]) -> PairMoments<T> {
+pub fn pair_moments<T: Real, P: super::Populations<T>>(p: &P) -> PairMoments<T> {
+    let h: [T; Q] = [p.get(0), p.get(1), p.get(2), p.get(3), p.get(4), p.get(5), p.get(6), p.get(7), p.get(8)];
     let s = [h[1] + h[3], h[2] + h[4], h[5] + h[7], h[6] + h[8]];
     let d = [h[1] - h[3], h[2] - h[4], h[5] - h[7], h[6] - h[8]];
     PairMoments {

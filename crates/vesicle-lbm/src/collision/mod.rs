@@ -98,10 +98,15 @@ pub(crate) struct PairNode<T> {
 /// Forms the `PairNode` of `h` and relaxes the rest population, which is purely even and so
 /// the same for BGK and TRT: h_0 += ω⁺(w_0 b − h_0) + (1 − ω⁺/2) S_0.
 #[inline(always)]
-pub(crate) fn pair_node<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: T, r: &Rates<T>) -> PairNode<T> {
+pub(crate) fn pair_node<T: Real, P: Populations<T>, const FORCED: bool>(
+    p: &mut P,
+    fx: T,
+    fy: T,
+    r: &Rates<T>,
+) -> PairNode<T> {
     use crate::forcing::guo;
     use crate::lattice::d2q9::W;
-    let pm = equilibrium::pair_moments(h);
+    let pm = equilibrium::pair_moments(p);
     let (mx, my) = guo::momentum::<T, FORCED>(pm.jx, pm.jy, fx, fy);
     let (rho, ux, uy) = guo::velocity(pm.drho, mx, my);
     let usq = ux.mul_add(ux, uy * uy);
@@ -109,11 +114,12 @@ pub(crate) fn pair_node<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: 
     let base = (T::from_f64(-1.5) * rho).mul_add(usq, pm.drho);
     let r45 = T::from_f64(4.5) * rho;
     let w0 = T::from_f64(W[0]);
-    let mut h0 = h[0];
+    let h0_pre = p.get(0);
+    let mut h0 = h0_pre;
     if FORCED {
         h0 = r.force_plus.mul_add(guo::source_rest(w0, uf), h0);
     }
-    h[0] = r.plus.mul_add(w0.mul_add(base, -h[0]), h0);
+    p.set(0, r.plus.mul_add(w0.mul_add(base, -h0_pre), h0));
     PairNode {
         pm,
         em: odd_equilibria(mx, my),
@@ -158,12 +164,52 @@ pub(crate) fn odd_equilibria<T: Real>(mx: T, my: T) -> [T; 4] {
     [axis * mx, axis * my, diag * (mx + my), diag * (my - mx)]
 }
 
+/// Where a collision reads one node's pre-collision populations and writes its post-collision
+/// ones: an array (`[T; Q]`, in place), or the kernel's source and destination runs
+/// (`kernel::Streams`), which reads a population again from memory when it is needed a second
+/// time instead of keeping it in a register across the whole collision.
+///
+/// Contract: `get(q)` returns the pre-collision value of direction q whenever it is called,
+/// also after `set(q', …)` of another direction; a collision calls `set(q, …)` only after its
+/// last `get(q)`. The collisions below read each pair's two directions and write them back
+/// before the next pair, so the array form (which overwrites in place) meets it too.
+pub trait Populations<T> {
+    /// The pre-collision population of direction `q`.
+    fn get(&self, q: usize) -> T;
+    /// Writes the post-collision population of direction `q`.
+    fn set(&mut self, q: usize, v: T);
+}
+
+impl<T: Copy> Populations<T> for [T; 9] {
+    #[inline(always)]
+    fn get(&self, q: usize) -> T {
+        self[q]
+    }
+    #[inline(always)]
+    fn set(&mut self, q: usize, v: T) {
+        self[q] = v;
+    }
+}
+
 /// A collision operator acting on one node.
 pub trait Collide: Send + Sync + 'static {
-    /// Relaxes the pre-collision shifted populations `h` in place and returns the velocity
+    /// Whether the AVX2 row lets this collision read its populations through
+    /// `kernel::Streams` (loaded again when needed a second time) rather than from nine packs
+    /// kept across the collision. Measured in one process, blocks interleaved (twelfth
+    /// session, Zen 3; docs/performance.md): TRT 1.04–1.05× faster with it in f64 and f32,
+    /// BGK 0.97–0.98× in f64. The bits are the same either way.
+    const RELOADS_ON_AVX2: bool;
+
+    /// Relaxes the pre-collision shifted populations of `p` and returns the velocity
     /// u = (Σ h c + F/2)/ρ that the equilibrium used (the physical, half-force velocity).
     /// With `FORCED = false` the force is ignored (and must be zero).
-    fn collide<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: T, r: &Rates<T>) -> (T, T);
+    fn collide_with<T: Real, P: Populations<T>, const FORCED: bool>(p: &mut P, fx: T, fy: T, r: &Rates<T>) -> (T, T);
+
+    /// `collide_with` on an array, in place.
+    #[inline(always)]
+    fn collide<T: Real, const FORCED: bool>(h: &mut [T; 9], fx: T, fy: T, r: &Rates<T>) -> (T, T) {
+        Self::collide_with::<T, [T; 9], FORCED>(h, fx, fy, r)
+    }
 }
 
 #[cfg(test)]
@@ -318,5 +364,63 @@ mod tests {
         Bgk::collide::<f64, true>(&mut a, 0.0, 0.0, &r);
         Bgk::collide::<f64, false>(&mut b, 0.0, 0.0, &r);
         assert_eq!(a, b);
+    }
+
+    /// Populations kept apart, as the kernel's source and destination runs are: reads always
+    /// see the pre-collision values; reading a direction already written panics.
+    struct Split {
+        pre: [f64; 9],
+        post: [f64; 9],
+        written: [bool; 9],
+    }
+
+    impl Populations<f64> for Split {
+        fn get(&self, q: usize) -> f64 {
+            assert!(!self.written[q], "direction {q} read after it was written");
+            self.pre[q]
+        }
+        fn set(&mut self, q: usize, v: f64) {
+            assert!(!self.written[q], "direction {q} written twice");
+            self.written[q] = true;
+            self.post[q] = v;
+        }
+    }
+
+    #[test]
+    fn collisions_read_each_direction_before_writing_it_so_in_place_equals_split() {
+        // The `Populations` contract: the array form overwrites in place, the kernel's
+        // `Streams` reads the source runs and writes the destination. They agree only if no
+        // direction is read after it is written; then every direction is written once and the
+        // results are equal to the bit.
+        for kind in [CollisionKind::Bgk, CollisionKind::Trt { magic: 3.0 / 16.0 }] {
+            let r = Rates::<f64>::new(kind, 0.8);
+            for forced in [false, true] {
+                let h0 = sample_state();
+                let mut split = Split { pre: h0, post: [f64::NAN; 9], written: [false; 9] };
+                let mut inplace = h0;
+                let (fx, fy) = if forced { (1e-5, -2e-5) } else { (0.0, 0.0) };
+                let (us, ui) = match (kind, forced) {
+                    (CollisionKind::Bgk, true) => (
+                        Bgk::collide_with::<f64, _, true>(&mut split, fx, fy, &r),
+                        Bgk::collide::<f64, true>(&mut inplace, fx, fy, &r),
+                    ),
+                    (CollisionKind::Bgk, false) => (
+                        Bgk::collide_with::<f64, _, false>(&mut split, fx, fy, &r),
+                        Bgk::collide::<f64, false>(&mut inplace, fx, fy, &r),
+                    ),
+                    (_, true) => (
+                        Trt::collide_with::<f64, _, true>(&mut split, fx, fy, &r),
+                        Trt::collide::<f64, true>(&mut inplace, fx, fy, &r),
+                    ),
+                    (_, false) => (
+                        Trt::collide_with::<f64, _, false>(&mut split, fx, fy, &r),
+                        Trt::collide::<f64, false>(&mut inplace, fx, fy, &r),
+                    ),
+                };
+                assert_eq!(split.written, [true; 9], "{kind:?} forced={forced}: every direction written");
+                assert_eq!(split.post.map(f64::to_bits), inplace.map(f64::to_bits), "{kind:?} forced={forced}");
+                assert_eq!(us, ui);
+            }
+        }
     }
 }

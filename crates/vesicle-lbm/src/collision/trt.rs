@@ -5,23 +5,24 @@
 //! with h^± = (h_i ± h_ī)/2 over the pairs of `d2q9::PAIRS`, h^{eq+} = w(δρ + ρ(4.5(c·u)² − 1.5u²)),
 //! h^{eq−} = 3w c·J (J = ρu = j + F/2, `odd_equilibria`), S^+ = w(9(c·u)(c·F) − 3u·F), S^− = 3w c·F (Guo's source split by parity).
 use super::equilibrium::c_dot;
-use super::{pair_node, Collide, PairNode, Rates, WeightClass};
+use super::{pair_node, Collide, PairNode, Populations, Rates, WeightClass};
 use crate::forcing::guo;
-use crate::lattice::d2q9::Q;
 use crate::precision::Real;
 
 /// The TRT operator.
 pub struct Trt;
 
 impl Collide for Trt {
+    const RELOADS_ON_AVX2: bool = true;
+
     #[inline(always)]
-    fn collide<T: Real, const FORCED: bool>(h: &mut [T; Q], fx: T, fy: T, r: &Rates<T>) -> (T, T) {
+    fn collide_with<T: Real, P: Populations<T>, const FORCED: bool>(p: &mut P, fx: T, fy: T, r: &Rates<T>) -> (T, T) {
         // Pair form (see `equilibrium::pair_moments`): the moments come from the pair sums and
         // differences the relaxation needs anyway (h^± = s/2, d/2), and the equilibrium is
         // h^{eq+} = w (b + 4.5ρ (c·u)²), h^{eq−} = 3w c·J (J = ρu = j + F/2, `odd_equilibria`) with b = δρ − 1.5ρu², its
         // per-weight factors formed once. Fewer operations than direction by direction, the
         // same formula (collision tests: against the textbook form to round-off).
-        let PairNode { pm, em, ux, uy, uf, axis, diag } = pair_node::<T, FORCED>(h, fx, fy, r);
+        let PairNode { pm, em, ux, uy, uf, axis, diag } = pair_node::<T, P, FORCED>(p, fx, fy, r);
         let neg_half = T::from_f64(-0.5);
 
         // One expansion per pair with literal directions, not a loop or a closure (see `bgk`).
@@ -37,7 +38,7 @@ impl Collide for Trt {
                 let eqp = (k.r45 * cu).mul_add(cu, k.base);
                 let x = $s.mul_add(neg_half, eqp);
                 let y = $d.mul_add(neg_half, $m);
-                let (mut hi, mut hj) = (h[i], h[j]);
+                let (mut hi, mut hj) = (p.get(i), p.get(j));
                 if FORCED {
                     let cf = c_dot(i, fx, fy);
                     let (sp, sm) = guo::source_pair(k.w, cu, cf, uf);
@@ -48,8 +49,8 @@ impl Collide for Trt {
                 }
                 hi = r.minus.mul_add(y, hi);
                 hj = (-r.minus).mul_add(y, hj);
-                h[i] = r.plus.mul_add(x, hi);
-                h[j] = r.plus.mul_add(x, hj);
+                p.set(i, r.plus.mul_add(x, hi));
+                p.set(j, r.plus.mul_add(x, hj));
             }};
         }
         pair!(1, 3, pm.s[0], pm.d[0], axis, em[0]);
