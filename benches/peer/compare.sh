@@ -2,20 +2,25 @@
 # Same-run comparison with lbmpy (issue "Speed"): interleaves `rheosweep bench kernel` and the
 # lbmpy kernel, ROUNDS times per case, and prints the median MLUPS of each and their ratio.
 # Usage: benches/peer/compare.sh [PYTHON] [ROUNDS]   (PYTHON: a Python >= 3.12 with lbmpy)
+# Both programs run pinned to one core (PIN_CORE, default 0; PIN_CORE= to not pin): on a VM
+# whose vCPUs differ in speed, each process otherwise lands on either and the ratio shows the
+# core as much as the code (docs/performance.md, thirteenth session).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 py="${1:-python3}"
 rounds="${2:-5}"
 bin="${RHEOSWEEP_BIN:-${CARGO_TARGET_DIR:-$here/../../target}/release/rheosweep}"
+pin=()
+if [ -n "${PIN_CORE-0}" ] && command -v taskset >/dev/null; then pin=(taskset -c "${PIN_CORE-0}"); fi
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 printf '%-5s %-4s %-4s %10s %12s %12s %7s\n' case prec thr ours lbmpy lbmpy_kernel ratio
 for prec in f64 f32; do
   for method in trt bgk; do
     ours=(); peer=(); peerk=()
     for _ in $(seq "$rounds"); do
-      ours+=("$("$bin" bench kernel --nx 200 --ny 200 --collision "$method" --precision "$prec" --seconds 1 --json \
+      ours+=("$("${pin[@]}" "$bin" bench kernel --nx 200 --ny 200 --collision "$method" --precision "$prec" --seconds 1 --json \
         | "$py" -c 'import json,sys; print(json.load(sys.stdin)["mlups"])')")
-      out="$("$py" "$here/lbmpy_kernel.py" --method "$method" --precision "$prec" --json)"
+      out="$("${pin[@]}" "$py" "$here/lbmpy_kernel.py" --method "$method" --precision "$prec" --json)"
       peer+=("$(echo "$out" | "$py" -c 'import json,sys; print(json.load(sys.stdin)["mlups"])')")
       peerk+=("$(echo "$out" | "$py" -c 'import json,sys; print(json.load(sys.stdin)["kernel_mlups"])')")
     done

@@ -12,14 +12,15 @@
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
 //! - `update_row`: the interior columns in packs of 8 neighbouring nodes (4 for f64 on AVX2,
-//!   `AVX2_F64_LANES`; `simd::Pack`): load
-//!   one pack per direction straight from its source run, collide the pack (the same generic
-//!   collision code, instantiated lane-wise), store one pack per direction into the
-//!   destination. On the AVX2 path TRT reads the runs through `Streams` instead: each
-//!   population is loaded again where the collision needs it a second time, and each pair is
-//!   stored as soon as it is relaxed, so that fewer packs stay live across the division. Raw run pointers checked once per row keep bounds checks and slice lengths
-//!   out of the loop. The last pack overlaps the one before it instead of leaving a scalar
-//!   tail; the two edge columns take the wrapped path. This replaced a chunked kernel that
+//!   `AVX2_F64_LANES`; `simd::Pack`): load one pack per direction straight from its source
+//!   run, collide the pack (the same generic collision code, instantiated lane-wise), store
+//!   one pack per direction into the destination. On the AVX2 path TRT reads the runs through
+//!   `Streams` instead: each population is loaded again where the collision needs it a second
+//!   time, and each pair is stored as soon as it is relaxed, so that fewer packs stay live
+//!   across the division. Raw run pointers checked once per row keep bounds checks and slice
+//!   lengths out of the loop. The last pack overlaps the one before it instead of leaving a
+//!   scalar tail; the two edge columns go in one more pack across the periodic seam
+//!   (`seam_pack`, its reads wrapped by fixed shuffles). This replaced a chunked kernel that
 //!   staged every chunk in a stack buffer (118 → 121–146 MLUPS f64 TRT at 200²,
 //!   docs/performance.md).
 //!
@@ -235,15 +236,88 @@ pub(crate) fn update_row<
             (true, true) => pack_loop::<T, C, FORCED, CONTRAST, L, true, true>(&ctx),
             (false, _) => pack_loop::<T, C, FORCED, CONTRAST, L, false, false>(&ctx),
         }
-        for x in [0, nx - 1] {
-            update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
-        }
+        // The two edge columns, across the periodic seam in x.
+        seam_pack::<T, C, FORCED, CONTRAST, L>(&ctx, out);
     } else {
         for x in 0..nx {
             update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
         }
     }
     wall_momentum(runs, links, nx)
+}
+
+/// The `L` values of `run` at columns nx − L/2 + k − DX (mod nx), k = 0 … L − 1: what lane k
+/// of the seam pack (column nx − L/2 + k, mod nx) pulls along a link with c_x = DX. Two
+/// vector loads, the last L and the first L values of the run, and a shuffle fixed at
+/// compile time. Needs nx ≥ L.
+#[inline(always)]
+fn seam_window<U: Copy, const L: usize, const DX: isize>(run: &[U], nx: usize) -> [U; L] {
+    let tail: [U; L] = run[nx - L..nx].try_into().expect("nx >= L");
+    let head: [U; L] = run[..L].try_into().expect("nx >= L");
+    // Index j into tail ++ head: the column L/2 … before the seam, so j = L/2 + k − DX.
+    std::array::from_fn(|k| {
+        let j = (L / 2 + k) as isize - DX;
+        if j < L as isize {
+            tail[j as usize]
+        } else {
+            head[j as usize - L]
+        }
+    })
+}
+
+/// The two edge columns of a row in one pack of `L` lanes: columns nx − L/2 … nx − 1 and
+/// 0 … L/2 − 1 across the periodic seam in x, with their wrapped reads (`seam_window`). The
+/// lanes next to the edges were computed by the interior packs already, from the same inputs,
+/// so storing them again changes no bit. Replaces two scalar columns (`update_column`): with
+/// them, 10 % of the AVX2 row's samples fell outside its pack loop; in one process the seam
+/// pack made the f64 box 1.03× faster, and f32 no faster (docs/performance.md, thirteenth
+/// session).
+#[inline(always)]
+fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const L: usize>(
+    c: &PackLoop<'_, T, L>,
+    out: &mut [T],
+) {
+    let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = *c;
+    let nx = inp.grid.nx;
+    let half = L / 2;
+    let mut h = [Pack::<T, L>::ZERO; Q];
+    for q in 0..Q {
+        let run = inp.runs[q];
+        h[q] = Pack(match inp.links[q].dx {
+            -1 => seam_window::<T, L, -1>(run, nx),
+            0 => seam_window::<T, L, 0>(run, nx),
+            _ => seam_window::<T, L, 1>(run, nx),
+        });
+        if wall {
+            h[q] += addp[q];
+        }
+    }
+    let r = if CONTRAST {
+        let flags = seam_window::<u8, L, 0>(inp.inside, nx);
+        if flags.iter().all(|f| *f == 0) {
+            *rout
+        } else {
+            Pack::select_rates(&flags, rin, rout)
+        }
+    } else {
+        *rout
+    };
+    if FORCED {
+        let fx = Pack(seam_window::<T, L, 0>(inp.fx, nx));
+        let fy = Pack(seam_window::<T, L, 0>(inp.fy, nx));
+        if no_body && Pack::both_zero(fx, fy) {
+            C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
+        } else {
+            C::collide::<Pack<T, L>, true>(&mut h, fx + body.0, fy + body.1, &r);
+        }
+    } else {
+        C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
+    }
+    for q in 0..Q {
+        let run = &mut out[q * nx..(q + 1) * nx];
+        run[nx - half..].copy_from_slice(&h[q].0[..half]);
+        run[..half].copy_from_slice(&h[q].0[half..]);
+    }
 }
 
 /// What the pack loop of one row reads (`update_row` checks the pointers once per row).
