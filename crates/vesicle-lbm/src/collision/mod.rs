@@ -195,7 +195,7 @@ impl<T: Copy> Populations<T> for [T; 9] {
 pub trait Collide: Send + Sync + 'static {
     /// Whether the AVX2 row lets this collision read its populations through
     /// `kernel::Streams` (loaded again when needed a second time) rather than from nine packs
-    /// kept across the collision. Measured in one process, blocks interleaved (twelfth
+    /// kept across the collision. Measured in one process, blocks interleaved (thirteenth
     /// session, Zen 3; docs/performance.md): TRT 1.04–1.05× faster with it in f64 and f32,
     /// BGK 0.97–0.98× in f64. The bits are the same either way.
     const RELOADS_ON_AVX2: bool;
