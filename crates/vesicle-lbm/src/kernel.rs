@@ -302,17 +302,12 @@ fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, cons
     } else {
         *rout
     };
-    if FORCED {
-        let fx = Pack(seam_window::<T, L, 0>(inp.fx, nx));
-        let fy = Pack(seam_window::<T, L, 0>(inp.fy, nx));
-        if no_body && Pack::both_zero(fx, fy) {
-            C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
-        } else {
-            C::collide::<Pack<T, L>, true>(&mut h, fx + body.0, fy + body.1, &r);
-        }
+    let f = if FORCED {
+        (Pack(seam_window::<T, L, 0>(inp.fx, nx)), Pack(seam_window::<T, L, 0>(inp.fy, nx)))
     } else {
-        C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
-    }
+        (Pack::ZERO, Pack::ZERO)
+    };
+    collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
     for q in 0..Q {
         let run = &mut out[q * nx..(q + 1) * nx];
         run[nx - half..].copy_from_slice(&h[q].0[..half]);
@@ -366,6 +361,7 @@ fn pack_loop<
         } else {
             *rout
         };
+        let f = if FORCED { (Pack::load(&inp.fx[x0..]), Pack::load(&inp.fy[x0..])) } else { (Pack::ZERO, Pack::ZERO) };
         if !RELOAD {
             let mut h = [Pack::<T, L>::ZERO; Q];
             for q in 0..Q {
@@ -377,39 +373,14 @@ fn pack_loop<
                     h[q] += addp[q];
                 }
             }
-            if FORCED {
-                let fx = Pack::load(&inp.fx[x0..]);
-                let fy = Pack::load(&inp.fy[x0..]);
-                if no_body && Pack::both_zero(fx, fy) {
-                    // Force-free packs of a forced row: see the `RELOAD` branch below.
-                    C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
-                } else {
-                    C::collide::<Pack<T, L>, true>(&mut h, fx + body.0, fy + body.1, &r);
-                }
-            } else {
-                C::collide::<Pack<T, L>, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
-            }
+            collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
             for q in 0..Q {
                 // SAFETY: x0 + L ≤ nx − 1, inside run q of `out`.
                 unsafe { dst[q].add(x0).cast::<[T; L]>().write_unaligned(h[q].0) };
             }
         } else {
             let mut h = Streams::<T, L, WALL> { src, dst, x0, add: addp };
-            if FORCED {
-                let fx = Pack::load(&inp.fx[x0..]);
-                let fy = Pack::load(&inp.fy[x0..]);
-                if no_body && Pack::both_zero(fx, fy) {
-                    // A forced row is forced only near a membrane (a few packs of the row):
-                    // the other packs collide without the Guo terms. With F = 0 those terms
-                    // are exact zeros and J = j, so the bits are the same (the reference path
-                    // runs every row forced; `tests/kernel_equivalence.rs`).
-                    C::collide_with::<Pack<T, L>, _, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
-                } else {
-                    C::collide_with::<Pack<T, L>, _, true>(&mut h, fx + body.0, fy + body.1, &r);
-                }
-            } else {
-                C::collide_with::<Pack<T, L>, _, false>(&mut h, Pack::ZERO, Pack::ZERO, &r);
-            }
+            collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
         }
         if x0 == last {
             break;
@@ -419,6 +390,25 @@ fn pack_loop<
         // pack width: with rows a multiple of 8 nodes long in a 64-byte aligned buffer they
         // then do not straddle cache lines. Column L is computed twice (same bits).
         start = if start == 1 { L } else { start + L };
+    }
+}
+
+/// Collides one pack whose nodes carry the force `f` (read only when `FORCED`). A forced row is
+/// forced only near a membrane (a few packs of the row): without a body force, its other packs
+/// collide without the Guo terms. With F = 0 those terms are exact zeros and J = j, so the bits
+/// are the same (the reference path runs every row forced; `tests/kernel_equivalence.rs`).
+#[inline(always)]
+fn collide_pack<T: Real, C: Collide, P: Populations<Pack<T, L>>, const FORCED: bool, const L: usize>(
+    h: &mut P,
+    f: (Pack<T, L>, Pack<T, L>),
+    body: (Pack<T, L>, Pack<T, L>),
+    no_body: bool,
+    r: &Rates<Pack<T, L>>,
+) {
+    if FORCED && !(no_body && Pack::both_zero(f.0, f.1)) {
+        C::collide_with::<Pack<T, L>, P, true>(h, f.0 + body.0, f.1 + body.1, r);
+    } else {
+        C::collide_with::<Pack<T, L>, P, false>(h, Pack::ZERO, Pack::ZERO, r);
     }
 }
 
