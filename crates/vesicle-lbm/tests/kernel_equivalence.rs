@@ -80,7 +80,9 @@ fn check<T: Real + PartialEq>() {
     // In x — 200: many packs and an overlapping last one; 17: two overlapping packs; 10:
     // exactly one pack of eight lanes (8 + 2); 9, 6, 5, 2: too narrow for eight lanes (all
     // columns wrapped). The four f64 lanes of AVX2: one pack at 6, overlapping ones at 9, 10
-    // and 17, none at 5 and 2. In y — a
+    // and 17, none at 5 and 2. Every width with packs also takes the seam pack of the two
+    // edge columns (at 6 and 10 its lanes cover every column the interior packs do not), and
+    // TRT on AVX2 the reloading form (`Streams`). In y — a
     // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
     // seam), of 3 (row 2 overwrites row 0, which it then reads across the seam from the
     // saved copy), of 2 and of 1 (every neighbour a seam row, nothing overwritten that is
