@@ -391,8 +391,8 @@ impl<T: Real> Fluid<T> {
     /// [`prefill_velocity`](Self::prefill_velocity) over the blocks of columns the force field
     /// was written in since it was last cleared (`ForceField::written_runs`): every node an IBM
     /// stencil of this step reaches, when the forces were spread with the stencils the
-    /// interpolation uses (the coupled step). At R0 = 20 that is about 900 nodes where the
-    /// vesicle's bounding box has 1600, in runs of whole eight-node blocks (runs one block
+    /// interpolation uses (the coupled step). At R0 = 20 that is about 740 nodes where the
+    /// vesicle's bounding box has 1600, in runs of whole four-node blocks (runs one block
     /// apart are joined).
     pub fn prefill_forced(&mut self) {
         for y in 0..self.grid.ny {
@@ -459,6 +459,7 @@ impl<T: Real> Fluid<T> {
         let c = self.grid.cell(lo, y);
         let cells = PrefillCells {
             runs,
+            wall: adds.iter().any(|a| *a != 0.0),
             adds,
             fx: &self.force.fx[c..c + n],
             fy: &self.force.fy[c..c + n],
@@ -701,11 +702,15 @@ impl<T: Real> Fluid<T> {
         // `rem_euclid` per direction was 8 % of a coupled step (IBM interpolation calls this
         // for every stencil node).
         let links = &self.links[y];
+        // Ladd's term in rows next to a moving wall only, as the kernel applies it (elsewhere
+        // adding its zeros changed at most the sign of a zero).
+        let wall = links.iter().any(|l| l.add != 0.0);
         let mut h = [0.0; Q];
         for q in 0..Q {
             let l = links[q];
             let xs = g.wrap_x_near(x as i64 - l.dx as i64);
-            h[q] = self.f[self.at(l.src_q, xs, l.src_y)].to_f64() + T::from_f64(l.add).to_f64();
+            let v = self.f[self.at(l.src_q, xs, l.src_y)].to_f64();
+            h[q] = if wall { v + T::from_f64(l.add).to_f64() } else { v };
         }
         h
     }
@@ -822,6 +827,8 @@ fn pre_collision_state(n: &NodeInit, tau: f64) -> [f64; Q] {
 /// pre-collision populations (`adds`: the wall terms), its force and the stamp to write.
 struct PrefillCells<'a, T> {
     runs: [&'a [T]; Q],
+    /// Whether the row is next to a moving wall (some add ≠ 0): only then are `adds` added.
+    wall: bool,
     adds: [f64; Q],
     fx: &'a [T],
     fy: &'a [T],
@@ -835,6 +842,17 @@ struct PrefillCells<'a, T> {
 /// it ran two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
 #[inline(always)]
 fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
+    // Rows away from the walls skip the nine additions of zero, as `Fluid::pre_collision`
+    // does: 13 % less time in the prefill of a coupled step (fourteenth session).
+    if p.wall {
+        prefill_cells_with::<T, true>(p, memo)
+    } else {
+        prefill_cells_with::<T, false>(p, memo)
+    }
+}
+
+#[inline(always)]
+fn prefill_cells_with<T: Real, const WALL: bool>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
     let n = memo.len();
     let [r0, r1, r2, r3, r4, r5, r6, r7, r8] = p.runs;
     let (r0, r1, r2, r3, r4, r5, r6, r7, r8) =
@@ -844,16 +862,21 @@ fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)])
     let [bx, by] = p.body;
     for i in 0..n {
         let h = [
-            r0[i].to_f64() + a0,
-            r1[i].to_f64() + a1,
-            r2[i].to_f64() + a2,
-            r3[i].to_f64() + a3,
-            r4[i].to_f64() + a4,
-            r5[i].to_f64() + a5,
-            r6[i].to_f64() + a6,
-            r7[i].to_f64() + a7,
-            r8[i].to_f64() + a8,
+            r0[i].to_f64(),
+            r1[i].to_f64(),
+            r2[i].to_f64(),
+            r3[i].to_f64(),
+            r4[i].to_f64(),
+            r5[i].to_f64(),
+            r6[i].to_f64(),
+            r7[i].to_f64(),
+            r8[i].to_f64(),
         ];
+        let h = if WALL {
+            [h[0] + a0, h[1] + a1, h[2] + a2, h[3] + a3, h[4] + a4, h[5] + a5, h[6] + a6, h[7] + a7, h[8] + a8]
+        } else {
+            h
+        };
         let (drho, jx, jy) = moments(&h);
         let (fxi, fyi) = (fx[i].to_f64() + bx, fy[i].to_f64() + by);
         let rho = 1.0 + drho;
@@ -1059,6 +1082,47 @@ mod tests {
         assert_eq!((t.population_bytes(), t.in_place()), (2 * one, false));
         t.step();
         assert!(f.all_finite() && r.all_finite() && t.all_finite());
+    }
+
+    /// `prefill_velocity` fills the velocity memo run by run, vectorised, adding Ladd's term in
+    /// the rows next to a moving wall only; `macroscopic` computes one node, the reference it
+    /// must equal to the bit. Every node of a sheared channel (both wall rows) and of a
+    /// periodic box (the seams), under a force field, f64 and f32.
+    #[test]
+    fn the_prefilled_velocities_equal_the_node_by_node_ones_to_the_bit() {
+        fn check<T: Real>(boundary: Boundary) {
+            let cfg = FluidConfig {
+                nx: 21,
+                ny: 9,
+                boundary,
+                collision: CollisionKind::Trt { magic: 0.1875 },
+                tau_out: 1.0,
+                tau_in: 1.0,
+                lat_body_force: [1e-6, 0.0],
+                threads: 1,
+            };
+            let mut f = Fluid::<T>::new(cfg).unwrap();
+            f.init_shear();
+            for step in 0..5 {
+                for (x, y) in [(0, 0), (3, 4), (20, 8), (10, 1)] {
+                    f.force_mut().add(x, y, 1e-4 * (step + 1) as f64, -2e-4);
+                }
+                f.step();
+            }
+            let g = f.grid();
+            f.prefill_velocity(0, g.nx as i64 - 1, 0, g.ny as i64 - 1);
+            for y in 0..g.ny {
+                for x in 0..g.nx {
+                    let (stamp, mx, my) = f.vel_memo[g.cell(x, y)];
+                    let (_, ux, uy) = f.macroscopic(x, y);
+                    assert_eq!(stamp, f.steps, "node ({x}, {y}) not prefilled");
+                    assert_eq!((mx.to_bits(), my.to_bits()), (ux.to_bits(), uy.to_bits()), "node ({x}, {y})");
+                }
+            }
+        }
+        check::<f64>(Boundary::Channel { lat_u_wall: 0.01 });
+        check::<f32>(Boundary::Channel { lat_u_wall: 0.01 });
+        check::<f64>(Boundary::PeriodicBox);
     }
 
     /// The one-buffer sweep saves exactly the runs read after the new row two above took their

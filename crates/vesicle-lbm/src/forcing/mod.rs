@@ -9,7 +9,7 @@ use crate::precision::Real;
 /// that rows without force take the force-free kernel, and per row a bit for each block of
 /// `BLOCK` columns written since the last `clear`. Clearing zeroes only those blocks, and the
 /// coupled step computes the post-stream velocity only there (`Fluid::prefill_forced`): the
-/// blocks hold every cell the stencils reach, about 900 of the 1600 cells of a vesicle's
+/// blocks hold every cell the stencils reach, about 740 of the 1600 cells of a vesicle's
 /// bounding box at R0 = 20 (docs/performance.md).
 #[derive(Debug, Clone)]
 pub struct ForceField<T> {
@@ -26,9 +26,11 @@ pub struct ForceField<T> {
     grid: Grid,
 }
 
-/// Columns per block: one pack of eight lanes in the kernel (two of four for f64 on AVX2) and
-/// the prefill.
-pub(crate) const BLOCK: usize = 8;
+/// Columns per block: four, one vector of the f64 velocity prefill on AVX2 (it converts f32
+/// too). With eight, a one-vesicle R0 = 20 step prefilled 970 nodes, with four 740, and the
+/// prefill took 14 % less time (in one process, fourteenth session, docs/performance.md); the
+/// kernel does not read the blocks.
+pub(crate) const BLOCK: usize = 4;
 
 impl<T: Real> ForceField<T> {
     /// An all-zero field.
@@ -140,8 +142,35 @@ impl<T: Real> ForceField<T> {
                 rx[xs[a]] += T::from_f64(w * f[0]);
                 ry[xs[a]] += T::from_f64(w * f[1]);
             }
+        }
+        self.mark_block(xs, ys);
+    }
+
+    /// The marks of a 4 × 4 block (`mark` of each of its cells): the block bits of its four
+    /// columns gathered into one mask, then one read-modify-write per row. Why: column by
+    /// column, each node made four read-modify-writes of the same word per row, and the next
+    /// membrane node, whose stencil overlaps, the same four again, a chain through memory
+    /// that held up the spreading; with the mask the coupled step spread its forces in
+    /// 1.6 µs less per step at R0 = 20 (in one process, fourteenth session,
+    /// docs/performance.md).
+    #[inline(always)]
+    fn mark_block(&mut self, xs: &[usize; 4], ys: &[usize; 4]) {
+        let word = xs[0] / BLOCK / 64;
+        if xs.iter().all(|&x| x / BLOCK / 64 == word) {
+            let mut mask = 0u64;
             for &x in xs {
-                self.mark(y, x);
+                mask |= 1 << (x / BLOCK % 64);
+            }
+            for &y in ys {
+                self.blocks[y * self.words_per_row + word] |= mask;
+                self.active[y] = true;
+            }
+        } else {
+            // The columns straddle two words (a row of more than 64 blocks).
+            for &y in ys {
+                for &x in xs {
+                    self.mark(y, x);
+                }
             }
         }
     }
