@@ -123,7 +123,7 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
     for x in 0..inp.grid.nx {
         update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
     }
-    wall_momentum(runs, inp.links, inp.grid.nx)
+    wall_momentum_reference(runs, inp.links, inp.grid.nx)
 }
 
 /// Lanes per pack: one AVX-512 register of f64. 8 for f32 too: 16 (a full register) measured
@@ -416,7 +416,8 @@ fn collide_pack<T: Real, C: Collide, P: Populations<Pack<T, L>>, const FORCED: b
 /// c_o (f_o* + f_q(t+1)) with o the outgoing direction and q = opp(o) the incoming one. In
 /// shifted populations the w parts cancel over the three links, so
 /// ΔP_x = Σ_x Σ_links c_ox (2 h_o* + add). Summed in f64, x ascending (deterministic).
-fn wall_momentum<T: Real>(runs: &[&[T]; Q], links: &[Link; Q], nx: usize) -> f64 {
+/// The reference path's form, link after link; `wall_momentum` is the fast one.
+fn wall_momentum_reference<T: Real>(runs: &[&[T]; Q], links: &[Link; Q], nx: usize) -> f64 {
     let mut p = 0.0;
     for q in 0..Q {
         let l = &links[q];
@@ -432,6 +433,39 @@ fn wall_momentum<T: Real>(runs: &[&[T]; Q], links: &[Link; Q], nx: usize) -> f64
         }
         p += c * s;
     }
+    p
+}
+
+/// [`wall_momentum_reference`] with the sums of a wall row's two diagonal links in one pass over
+/// x: the same additions in the same order per link, so the same bits, but two independent
+/// chains of dependent additions instead of one after the other (each one f64 addition per
+/// column, latency-bound: 1 % of a coupled f32 step in a profile, fourteenth session).
+fn wall_momentum<T: Real>(runs: &[&[T]; Q], links: &[Link; Q], nx: usize) -> f64 {
+    let mut walls = [0usize; Q];
+    let mut count = 0;
+    for q in 0..Q {
+        if links[q].wall && CX[links[q].src_q] != 0 {
+            walls[count] = q;
+            count += 1;
+        }
+    }
+    if count != 2 {
+        // None (away from the walls), or a row touching both walls.
+        return if count == 0 { 0.0 } else { wall_momentum_reference(runs, links, nx) };
+    }
+    let (a, b) = (walls[0], walls[1]);
+    // The term actually applied, rounded to the storage precision (as in the reference).
+    let (add_a, add_b) = (T::from_f64(links[a].add).to_f64(), T::from_f64(links[b].add).to_f64());
+    let (run_a, run_b) = (&runs[a][..nx], &runs[b][..nx]);
+    let (mut sa, mut sb) = (0.0, 0.0);
+    for x in 0..nx {
+        sa += 2.0 * run_a[x].to_f64() + add_a;
+        sb += 2.0 * run_b[x].to_f64() + add_b;
+    }
+    // p = 0 + c_a s_a + c_b s_b, in q order as the reference adds them.
+    let mut p = 0.0;
+    p += CX[links[a].src_q] as f64 * sa;
+    p += CX[links[b].src_q] as f64 * sb;
     p
 }
 

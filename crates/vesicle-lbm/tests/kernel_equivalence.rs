@@ -3,7 +3,8 @@
 //! a force field on parts of some rows, and a two-viscosity region; in a channel and in a
 //! periodic box, with the one-buffer (in-place) sweep, the two-buffer one, and one-buffer steps
 //! followed by two-buffer ones (the rows moved back to their canonical slots in between); the
-//! reference path always sweeps with two buffers.
+//! reference path always sweeps with two buffers. The wall stress (momentum exchange) of every
+//! step is compared too.
 use vesicle_lbm::precision::Real;
 use vesicle_lbm::{Boundary, CollisionKind, Fluid, FluidConfig, KernelPath, NodeInit};
 
@@ -26,7 +27,8 @@ struct Scene {
     sweep: Sweep,
 }
 
-fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: bool) -> Option<Vec<T>> {
+/// The populations after 40 steps, and the wall stress of every step (bits).
+fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: bool) -> Option<(Vec<T>, Vec<[u64; 2]>)> {
     let Scene { nx, ny, boundary, sweep } = sc;
     let cfg = FluidConfig {
         nx,
@@ -57,6 +59,7 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
         u: [0.02 * ((y as f64) * 0.3).sin(), 0.01 * ((x as f64) * 0.2).cos()],
         grad: [[0.0; 2]; 2],
     });
+    let mut stress = Vec::new();
     for step in 0..40 {
         if step == 21 && sweep == Sweep::OneThenTwo {
             f.set_in_place(false);
@@ -70,9 +73,10 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
                 f.force_mut().add(x, y, 1e-5 * ((x + step) as f64).sin(), -1e-5);
             }
         }
-        f.step();
+        let w = f.step();
+        stress.push([w.bottom.to_bits(), w.top.to_bits()]);
     }
-    Some(f.populations().to_vec())
+    Some((f.populations().to_vec(), stress))
 }
 
 fn check<T: Real + PartialEq>() {
@@ -114,10 +118,18 @@ fn check<T: Real + PartialEq>() {
                     for sweep in [Sweep::OneBuffer, Sweep::TwoBuffers, Sweep::OneThenTwo] {
                         let sc = Scene { sweep, ..*sc };
                         let Some(fast) = run::<T>(path, collision, sc, body) else { continue };
-                        let diff = reference.iter().zip(&fast).position(|(a, b)| a != b);
+                        let diff = reference.0.iter().zip(&fast.0).position(|(a, b)| a != b);
                         assert!(
                             diff.is_none(),
                             "{} {collision:?} {sc:?} body={body} {}: first difference at {diff:?}",
+                            T::NAME,
+                            path.name()
+                        );
+                        // The wall stress (momentum exchange) too, step by step.
+                        let step = reference.1.iter().zip(&fast.1).position(|(a, b)| a != b);
+                        assert!(
+                            step.is_none(),
+                            "{} {collision:?} {sc:?} body={body} {}: wall stress differs at step {step:?}",
                             T::NAME,
                             path.name()
                         );
