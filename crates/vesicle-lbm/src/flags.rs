@@ -6,7 +6,7 @@
 //! with x_{2m} ≤ i < x_{2m+1} are flagged — the same answer as the crossing test, including
 //! the measure-zero case of a node on an edge. Polygons are filled in unwrapped coordinates and
 //! the column index wrapped (periodic x); flags are OR-ed over vesicles, so an overlap cannot
-//! toggle parity. Cost O(edges + crossings · log crossings) per vesicle.
+//! toggle parity. Cost O(edges + crossings) per vesicle (the crossings grouped by row, then sorted within it).
 use crate::field::Grid;
 use crate::membrane::Membrane;
 use crate::rounding::ceil_i64;
@@ -17,6 +17,10 @@ use crate::rounding::ceil_i64;
 pub struct FlagFiller {
     /// (row, x) of every crossing of one polygon.
     crossings: Vec<(usize, f64)>,
+    /// The same crossings grouped by row (`refill`), and per row of the grid the end of its
+    /// group.
+    by_row: Vec<(usize, f64)>,
+    ends: Vec<usize>,
     rows: Option<(usize, usize)>,
 }
 
@@ -24,7 +28,12 @@ impl FlagFiller {
     /// A filler with room for polygons of up to `max_nodes` nodes (more only costs one
     /// allocation the first time).
     pub fn new(max_nodes: usize) -> Self {
-        FlagFiller { crossings: Vec::with_capacity(2 * max_nodes), rows: None }
+        FlagFiller {
+            crossings: Vec::with_capacity(2 * max_nodes),
+            by_row: Vec::with_capacity(2 * max_nodes),
+            ends: Vec::new(),
+            rows: None,
+        }
     }
 
     /// Clears the previously flagged rows and flags the insides of `membranes`. Returns the
@@ -34,7 +43,8 @@ impl FlagFiller {
     /// from y_a to y_b crosses the rows j with min ≤ j < max, which is the half-open rule
     /// (y_a > j) ≠ (y_b > j)); sorted by row and then x, they pair up row by row as before.
     /// That is O(edges + crossings·log) per vesicle where testing every edge against every
-    /// row was O(edges × rows), 12 % of a crowded step.
+    /// row was O(edges × rows), 12 % of a crowded step. The crossings are grouped by row by a
+    /// counting sort, so the whole is O(edges + crossings) but for the sort within a row.
     pub fn refill(&mut self, membranes: &[Membrane], grid: &Grid, inside: &mut [u8]) -> usize {
         if let Some((lo, hi)) = self.rows.take() {
             inside[grid.cell(0, lo)..grid.cell(0, hi) + grid.nx].fill(0);
@@ -60,17 +70,44 @@ impl FlagFiller {
             if self.crossings.is_empty() {
                 continue;
             }
-            self.crossings.sort_unstable_by(|p, q| p.0.cmp(&q.0).then(p.1.total_cmp(&q.1)));
-            let (j0, j1) = (self.crossings[0].0, self.crossings[self.crossings.len() - 1].0);
+            let (j0, j1) = self.crossings.iter().fold((usize::MAX, 0), |(lo, hi), c| (lo.min(c.0), hi.max(c.0)));
             rows = Some(match rows {
                 None => (j0, j1),
                 Some((lo, hi)) => (lo.min(j0), hi.max(j1)),
             });
-            let mut rest = &self.crossings[..];
-            while let Some(&(j, _)) = rest.first() {
-                let len = rest.iter().position(|c| c.0 != j).unwrap_or(rest.len());
-                count += fill_row(&rest[..len], j, grid, inside);
-                rest = &rest[len..];
+            // Grouped by row (a counting sort: the rows span at most ny), then each row's few
+            // crossings sorted by x: the order of sorting them all by (row, x), which took
+            // half of the refill's time (0.6 of 2.2 µs per step at R0 = 20; fourteenth
+            // session, docs/performance.md).
+            let span = j1 - j0 + 1;
+            if self.ends.len() < grid.ny + 1 {
+                self.ends.resize(grid.ny + 1, 0);
+            }
+            let ends = &mut self.ends[..=span];
+            ends.fill(0);
+            for c in &self.crossings {
+                ends[c.0 - j0 + 1] += 1;
+            }
+            for r in 0..span {
+                ends[r + 1] += ends[r];
+            }
+            // ends[r] is now where row j0 + r's group starts; filling moves it to its end.
+            self.by_row.clear();
+            self.by_row.resize(self.crossings.len(), (0, 0.0));
+            for &c in &self.crossings {
+                let at = &mut ends[c.0 - j0];
+                self.by_row[*at] = c;
+                *at += 1;
+            }
+            let mut start = 0;
+            for (r, &end) in ends[..span].iter().enumerate() {
+                let group = &mut self.by_row[start..end];
+                start = end;
+                if group.is_empty() {
+                    continue;
+                }
+                sort_by_x(group);
+                count += fill_row(group, j0 + r, grid, inside);
             }
         }
         self.rows = rows;
@@ -80,6 +117,22 @@ impl FlagFiller {
     /// First and last row of the last refill's crossings (every flagged node lies in them).
     pub fn rows(&self) -> Option<(usize, usize)> {
         self.rows
+    }
+}
+
+/// Sorts one row's crossings by x: insertion sort for the usual two or four, the library's
+/// sort beyond.
+fn sort_by_x(group: &mut [(usize, f64)]) {
+    if group.len() > 16 {
+        group.sort_unstable_by(|p, q| p.1.total_cmp(&q.1));
+        return;
+    }
+    for i in 1..group.len() {
+        let mut k = i;
+        while k > 0 && group[k - 1].1.total_cmp(&group[k].1).is_gt() {
+            group.swap(k - 1, k);
+            k -= 1;
+        }
     }
 }
 
@@ -179,6 +232,45 @@ mod tests {
             }
         }
         assert_eq!(tested, 300 * 3000);
+    }
+
+    /// A comb of 13 teeth: rows through the teeth cross it 26 times, more than the insertion
+    /// sort of a row's crossings takes (`sort_by_x`); also shifted across the seam.
+    #[test]
+    fn flags_of_a_comb_with_many_crossings_per_row_equal_brute_force() {
+        let grid = Grid { nx: 60, ny: 50 };
+        let mut filler = FlagFiller::new(64);
+        let mut inside = vec![0u8; grid.cells()];
+        for shift in [0.0, 30.0] {
+            let mut poly = vec![[2.3, 5.2], [57.7, 5.2]];
+            for k in (0..13).rev() {
+                let xr = 57.7 - 4.3 * (12 - k) as f64;
+                let xl = xr - 2.1;
+                if k < 12 {
+                    poly.push([xr, 8.4]);
+                }
+                poly.push([xr, 40.6]);
+                poly.push([xl, 40.6]);
+                if k > 0 {
+                    poly.push([xl, 8.4]);
+                }
+            }
+            for v in poly.iter_mut() {
+                v[0] += shift;
+            }
+            let row = 20.0;
+            let crossings =
+                (0..poly.len()).filter(|&k| (poly[k][1] > row) != (poly[(k + 1) % poly.len()][1] > row)).count();
+            assert_eq!(crossings, 26);
+            filler.refill(&[Membrane::from_nodes(poly.clone())], &grid, &mut inside);
+            for j in 0..grid.ny {
+                for i in 0..grid.nx {
+                    let expect = (-1..=1)
+                        .any(|s: i64| point_in_polygon([i as f64 + (s * grid.nx as i64) as f64, j as f64], &poly));
+                    assert_eq!(inside[grid.cell(i, j)] != 0, expect, "shift {shift}: node ({i}, {j})");
+                }
+            }
+        }
     }
 
     #[test]
