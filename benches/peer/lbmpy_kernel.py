@@ -36,6 +36,8 @@ def main():
     p.add_argument("--steps", type=int, default=0, help="0: as many as fit in ~1 s")
     p.add_argument("--json", action="store_true")
     p.add_argument("--scalar", action="store_true", help="no explicit vectorisation")
+    p.add_argument("--ieee", action="store_true",
+                   help="compile with -O3 instead of pystencils' default -Ofast (no -ffast-math)")
     a = p.parse_args()
 
     dtype = np.float64 if a.precision == "f64" else np.float32
@@ -66,6 +68,14 @@ def main():
             cpu=ps.codegen.config.CpuOptions(
                 vectorize=ps.codegen.config.VectorizationOptions(
                     enable=True, assume_inner_stride_one=True)))
+    if a.ieee:
+        # pystencils' JIT compiles with -Ofast by default (`CompilerInfo.optlevel = "fast"`):
+        # -ffast-math lets the compiler reassociate sums and, in f32, replace the division by
+        # ρ with an approximate reciprocal (vrcpps and a Newton step). -O3 keeps IEEE
+        # arithmetic, as rheosweep's kernel does (its results are reproducible to the bit).
+        from pystencils.jit import CpuJit
+        from pystencils.jit.cpu import CompilerInfo
+        kcfg.jit = CpuJit(compiler_info=CompilerInfo.get_default(optlevel="3"))
     kernel = create_lb_function(lbm_config=cfg, lbm_optimisation=opt, config=kcfg)
 
     def periodic(f):
@@ -98,7 +108,7 @@ def main():
         "pystencils": ps.__version__,
         "python": platform.python_version(),
         "nx": a.nx, "ny": a.ny, "method": a.method, "precision": a.precision,
-        "steps": steps, "vectorised": not a.scalar,
+        "steps": steps, "vectorised": not a.scalar, "fast_math": not a.ieee,
         "mlups": cells * steps / t_full / 1e6,
         "kernel_mlups": cells * steps / t_kernel / 1e6,
         "wall_s": t_full,
