@@ -6,6 +6,8 @@
 # core. Both runs compute the same bits when the change keeps them (checked at the end), so each
 # block pair does the same work under nearly the same host conditions: on a VM whose speed
 # drifts by ±20 % between runs, separate processes cannot resolve a change of a few per cent.
+# (The program is abx.rs, not main.rs, which Cargo would take for a bench target of the root
+# package.)
 # Usage: benches/ab/ab.sh BASE [ROUNDS] [PARAMS_JSON]
 #   BASE: a commit; ROUNDS: sample-block pairs (default 200); PARAMS_JSON: the run's
 #   parameters, as in a job's "params" (default: the paper-size case of `bench run`, f32).
@@ -23,7 +25,7 @@ if [ -d "$old" ]; then git -C "$repo" worktree remove --force "$old"; fi
 git -C "$repo" worktree add --detach "$old" "$base" >/dev/null
 sed -i 's/^version = ".*"/version = "0.0.0-base"/' "$old/crates/vesicle-lbm/Cargo.toml"
 mkdir -p "$work/abx/src"
-cp "$here/main.rs" "$work/abx/src/main.rs"
+cp "$here/abx.rs" "$work/abx/src/main.rs"
 cat > "$work/abx/Cargo.toml" <<TOML
 [package]
 name = "abx"

@@ -119,17 +119,11 @@ fn check<T: Real + PartialEq>() {
                         let sc = Scene { sweep, ..*sc };
                         let Some(fast) = run::<T>(path, collision, sc, body) else { continue };
                         let diff = reference.0.iter().zip(&fast.0).position(|(a, b)| a != b);
-                        assert!(
-                            diff.is_none(),
-                            "{} {collision:?} {sc:?} body={body} {}: first difference at {diff:?}",
-                            T::NAME,
-                            path.name()
-                        );
                         // The wall stress (momentum exchange) too, step by step.
                         let step = reference.1.iter().zip(&fast.1).position(|(a, b)| a != b);
                         assert!(
-                            step.is_none(),
-                            "{} {collision:?} {sc:?} body={body} {}: wall stress differs at step {step:?}",
+                            diff.is_none() && step.is_none(),
+                            "{} {collision:?} {sc:?} body={body} {}: first difference at {diff:?}, wall stress first differs at step {step:?}",
                             T::NAME,
                             path.name()
                         );

@@ -39,7 +39,11 @@ fn main() {
                 let _ = so.run(&mut One);
             }
             let dt = t.elapsed().as_secs_f64();
-            if is_new { cn = dt } else { co = dt }
+            if is_new {
+                cn = dt
+            } else {
+                co = dt
+            }
         }
         if r > 0 {
             tn += cn;
