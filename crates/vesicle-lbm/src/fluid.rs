@@ -843,7 +843,10 @@ struct PrefillCells<'a, T> {
 #[inline(always)]
 fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
     // Rows away from the walls skip the nine additions of zero, as `Fluid::pre_collision`
-    // does: 13 % less time in the prefill of a coupled step (fourteenth session).
+    // does: with run-time wall terms the loop kept nine broadcast vectors on the stack and
+    // added each once per vector (its hottest instructions in a profile, fourteenth session).
+    // Its share alone was not resolved: the block-alternating measurement of it was biased
+    // (docs/performance.md).
     if p.wall {
         prefill_cells_with::<T, true>(p, memo)
     } else {

@@ -28,8 +28,8 @@ pub struct ForceField<T> {
 
 /// Columns per block: four, one vector of the f64 velocity prefill on AVX2 (it converts f32
 /// too). With eight, a one-vesicle R0 = 20 step prefilled 970 nodes, with four 740, and the
-/// prefill took 14 % less time (in one process, fourteenth session, docs/performance.md); the
-/// kernel does not read the blocks.
+/// prefill took about 14 % less time (two pairs of runs of the same trajectory, fourteenth
+/// session, docs/performance.md); the kernel does not read the blocks.
 pub(crate) const BLOCK: usize = 4;
 
 impl<T: Real> ForceField<T> {
@@ -150,8 +150,8 @@ impl<T: Real> ForceField<T> {
     /// columns gathered into one mask, then one read-modify-write per row. Why: column by
     /// column, each node made four read-modify-writes of the same word per row, and the next
     /// membrane node, whose stencil overlaps, the same four again, a chain through memory
-    /// that held up the spreading; with the mask the coupled step spread its forces in
-    /// 1.6 µs less per step at R0 = 20 (in one process, fourteenth session,
+    /// that held up the spreading; with the mask, forces and spreading took 9.7 µs per step
+    /// at R0 = 20 against 11.3 (blocks alternating in one process, fourteenth session,
     /// docs/performance.md).
     #[inline(always)]
     fn mark_block(&mut self, xs: &[usize; 4], ys: &[usize; 4]) {
