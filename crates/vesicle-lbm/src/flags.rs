@@ -6,7 +6,8 @@
 //! with x_{2m} ≤ i < x_{2m+1} are flagged — the same answer as the crossing test, including
 //! the measure-zero case of a node on an edge. Polygons are filled in unwrapped coordinates and
 //! the column index wrapped (periodic x); flags are OR-ed over vesicles, so an overlap cannot
-//! toggle parity. Cost O(edges + crossings) per vesicle (the crossings grouped by row, then sorted within it).
+//! toggle parity. Cost O(edges + crossings) per vesicle (the crossings grouped by row, then
+//! sorted within it).
 use crate::field::Grid;
 use crate::membrane::Membrane;
 use crate::rounding::ceil_i64;
@@ -41,10 +42,9 @@ impl FlagFiller {
     ///
     /// One pass over a polygon's edges collects the crossings of every row at once (an edge
     /// from y_a to y_b crosses the rows j with min ≤ j < max, which is the half-open rule
-    /// (y_a > j) ≠ (y_b > j)); sorted by row and then x, they pair up row by row as before.
-    /// That is O(edges + crossings·log) per vesicle where testing every edge against every
-    /// row was O(edges × rows), 12 % of a crowded step. The crossings are grouped by row by a
-    /// counting sort, so the whole is O(edges + crossings) but for the sort within a row.
+    /// (y_a > j) ≠ (y_b > j)); grouped by row (a counting sort) and sorted by x within it,
+    /// they pair up row by row. Testing every edge against every row was O(edges × rows),
+    /// 12 % of a crowded step.
     pub fn refill(&mut self, membranes: &[Membrane], grid: &Grid, inside: &mut [u8]) -> usize {
         if let Some((lo, hi)) = self.rows.take() {
             inside[grid.cell(0, lo)..grid.cell(0, hi) + grid.nx].fill(0);
@@ -76,9 +76,9 @@ impl FlagFiller {
                 Some((lo, hi)) => (lo.min(j0), hi.max(j1)),
             });
             // Grouped by row (a counting sort: the rows span at most ny), then each row's few
-            // crossings sorted by x: the order of sorting them all by (row, x), which took
-            // half of the refill's time (0.6 of 2.2 µs per step at R0 = 20; fourteenth
-            // session, docs/performance.md).
+            // crossings sorted by x: the order of sorting them all by (row, x), whose sort was
+            // 0.6 of the refill's 2.2 µs per step at R0 = 20 in a profile. One refill of such
+            // a vesicle in isolation: 2.03 → 1.90 µs (fourteenth session, docs/performance.md).
             let span = j1 - j0 + 1;
             if self.ends.len() < grid.ny + 1 {
                 self.ends.resize(grid.ny + 1, 0);

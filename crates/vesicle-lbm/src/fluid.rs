@@ -459,7 +459,6 @@ impl<T: Real> Fluid<T> {
         let c = self.grid.cell(lo, y);
         let cells = PrefillCells {
             runs,
-            wall: adds.iter().any(|a| *a != 0.0),
             adds,
             fx: &self.force.fx[c..c + n],
             fy: &self.force.fy[c..c + n],
@@ -827,8 +826,6 @@ fn pre_collision_state(n: &NodeInit, tau: f64) -> [f64; Q] {
 /// pre-collision populations (`adds`: the wall terms), its force and the stamp to write.
 struct PrefillCells<'a, T> {
     runs: [&'a [T]; Q],
-    /// Whether the row is next to a moving wall (some add ≠ 0): only then are `adds` added.
-    wall: bool,
     adds: [f64; Q],
     fx: &'a [T],
     fy: &'a [T],
@@ -847,7 +844,8 @@ fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)])
     // added each once per vector (its hottest instructions in a profile, fourteenth session).
     // Its share alone was not resolved: the block-alternating measurement of it was biased
     // (docs/performance.md).
-    if p.wall {
+    // A row next to a moving wall has some add ≠ 0: only then are the adds added.
+    if p.adds.iter().any(|a| *a != 0.0) {
         prefill_cells_with::<T, true>(p, memo)
     } else {
         prefill_cells_with::<T, false>(p, memo)
