@@ -18,9 +18,11 @@
 //!   `Streams` instead: each population is loaded again where the collision needs it a second
 //!   time, and each pair is stored as soon as it is relaxed, so that fewer packs stay live
 //!   across the division. Raw run pointers checked once per row keep bounds checks and slice
-//!   lengths out of the loop. The last pack overlaps the one before it instead of leaving a
-//!   scalar tail; the two edge columns go in one more pack across the periodic seam
-//!   (`seam_pack`, its reads wrapped by fixed shuffles). This replaced a chunked kernel that
+//!   lengths out of the loop. The first and the last `L` columns, whose reads cross the
+//!   periodic seam in x, are two edge packs (`edge_pack`, the wrapped directions staged in a
+//!   small copy); the interior packs between them start on pack-width boundaries, and when nx
+//!   is not a multiple of `L` the last one overlaps the one before it instead of leaving a
+//!   scalar tail. This replaced a chunked kernel that
 //!   staged every chunk in a stack buffer (118 → 121–146 MLUPS f64 TRT at 200²,
 //!   docs/performance.md).
 //!
@@ -195,7 +197,7 @@ pub(crate) fn update_row<
     // Rows next to a moving wall add Ladd's term; elsewhere the populations are copied as they
     // are (the reference path follows the same rule, so the bits agree).
     let wall = links.iter().any(|l| l.add != 0.0);
-    if nx >= L + 2 {
+    if nx >= 2 * L {
         let mut addp = [Pack::<T, L>::ZERO; Q];
         for q in 0..Q {
             addp[q] = Pack::splat(add[q]);
@@ -204,14 +206,15 @@ pub(crate) fn update_row<
         let rout = Pack::rates(inp.rates_out);
         let body = (Pack::<T, L>::splat(inp.body.0), Pack::<T, L>::splat(inp.body.1));
         let no_body = inp.body.0 == T::ZERO && inp.body.1 == T::ZERO;
-        // Interior columns 1 … nx−2 in packs; the last pack is shifted left to end at nx−2 and
-        // overlaps the one before it, recomputing a few columns from the same inputs (same
-        // bits), so there is no scalar tail.
-        let last = nx - 1 - L;
+        // Interior columns L … nx − L − 1 in packs on pack-width boundaries; when nx is not a
+        // multiple of L the last pack is shifted left to end at nx − L − 1 and overlaps the one
+        // before it, recomputing a few columns from the same inputs (same bits), so there is
+        // no scalar tail. The edge packs take the rest (`edge_pack`).
+        let last = nx - 2 * L;
         // Raw run pointers, checked once here, so that the hot loop has no bounds checks and
         // keeps 18 pointers in registers instead of 18 slices (pointer + length) on the stack.
-        // Column x of direction q reads element x − dx of its source run; for x in 1 … nx−2
-        // and |dx| ≤ 1 that is inside the run.
+        // Column x of direction q reads element x − dx of its source run; for the interior
+        // columns x in L … nx − L − 1 (L ≥ 1) and |dx| ≤ 1 that is inside the run.
         let mut src = [std::ptr::null::<T>(); Q];
         for q in 0..Q {
             assert!(runs[q].len() >= nx && links[q].dx.abs() <= 1);
@@ -231,13 +234,13 @@ pub(crate) fn update_row<
             PackLoop { inp, src: &src, dst: &dst, addp: &addp, rin: &rin, rout: &rout, body, no_body, wall, last };
         // With `RELOAD` the row is unswitched on `wall`, so that each load of a population is
         // one vector load (`Streams::get`); the row that keeps its packs tests it once per pack.
+        // The two edge packs (across the periodic seam in x) after the interior ones.
+        let interior = nx > 2 * L;
         match (RELOAD, wall) {
-            (true, false) => pack_loop::<T, C, FORCED, CONTRAST, L, false, true>(&ctx),
-            (true, true) => pack_loop::<T, C, FORCED, CONTRAST, L, true, true>(&ctx),
-            (false, _) => pack_loop::<T, C, FORCED, CONTRAST, L, false, false>(&ctx),
+            (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx, out, interior),
+            (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx, out, interior),
+            (false, _) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, false>(&ctx, out, interior),
         }
-        // The two edge columns, across the periodic seam in x.
-        seam_pack::<T, C, FORCED, CONTRAST, L>(&ctx, out);
     } else {
         for x in 0..nx {
             update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
@@ -246,76 +249,94 @@ pub(crate) fn update_row<
     wall_momentum(runs, links, nx)
 }
 
-/// The `L` values of `run` at columns nx − L/2 + k − DX (mod nx), k = 0 … L − 1: what lane k
-/// of the seam pack (column nx − L/2 + k, mod nx) pulls along a link with c_x = DX. Two
-/// vector loads, the last L and the first L values of the run, and a shuffle fixed at
-/// compile time. Needs nx ≥ L.
+/// One edge pack of a row: columns 0 … L − 1 (`LEFT`) or nx − L … nx − 1, the packs whose
+/// reads cross the periodic seam in x. One lane of the directions with c_x = +1 (left edge)
+/// or −1 (right edge) pulls from the other end of the row; those directions read their `L`
+/// values from a copy in `stage` (`L` values in row order, the wrapped one in place), every
+/// other direction straight from its run. Then the pack is one of `pack_loop`'s
+/// (`one_pack`). With the edge packs the interior packs start at column L and stay on
+/// pack-width boundaries: when nx is a multiple of L no column is computed twice. Before, a
+/// seam pack of the two edge columns (its reads wrapped by shuffles), a first interior pack at
+/// column 1 and a last one shifted left computed 51 packs of four f64 lanes for a row of 200
+/// nodes, 26 of eight f32 lanes; now 50 and 25. Measured in one process against that
+/// (`benches/ab/ab.sh c02e49d`, sixteenth session, medians of block pairs): the 200² box
+/// 1.04–1.07× f64 TRT, 1.06–1.08× f32 TRT, 0.98–1.05× f64 BGK, 1.04× f32 BGK; the paper-size
+/// coupled run 1.06× f32 (Λ = 4), 1.03× f64 (Λ = 8). Building the edge windows from
+/// shuffles instead of `stage` was slower (0.93× f64, 0.91× f32 box), and so was reading
+/// `PackLoop` through a reference in the loop (0.84–0.88× f64: its fields were loaded again
+/// after every store).
 #[inline(always)]
-fn seam_window<U: Copy, const L: usize, const DX: isize>(run: &[U], nx: usize) -> [U; L] {
-    let tail: [U; L] = run[nx - L..nx].try_into().expect("nx >= L");
-    let head: [U; L] = run[..L].try_into().expect("nx >= L");
-    // Index j into tail ++ head: the column L/2 … before the seam, so j = L/2 + k − DX.
-    std::array::from_fn(|k| {
-        let j = (L / 2 + k) as isize - DX;
-        if j < L as isize {
-            tail[j as usize]
-        } else {
-            head[j as usize - L]
-        }
-    })
-}
-
-/// The two edge columns of a row in one pack of `L` lanes: columns nx − L/2 … nx − 1 and
-/// 0 … L/2 − 1 across the periodic seam in x, with their wrapped reads (`seam_window`). The
-/// lanes next to the edges were computed by the interior packs already, from the same inputs,
-/// so storing them again changes no bit. Replaces two scalar columns (`update_column`): with
-/// them, 10 % of the AVX2 row's samples fell outside its pack loop; in one process the seam
-/// pack made the f64 box 1.03× faster, and f32 no faster (docs/performance.md, thirteenth
-/// session).
-#[inline(always)]
-fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const L: usize>(
+fn edge_pack<
+    T: Real,
+    C: Collide,
+    const FORCED: bool,
+    const CONTRAST: bool,
+    const L: usize,
+    const WALL: bool,
+    const RELOAD: bool,
+    const LEFT: bool,
+>(
     c: &PackLoop<'_, T, L>,
     out: &mut [T],
 ) {
-    let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = *c;
+    let inp = c.inp;
     let nx = inp.grid.nx;
-    let half = L / 2;
-    let mut h = [Pack::<T, L>::ZERO; Q];
+    let x0 = if LEFT { 0 } else { nx - L };
+    let wraps: isize = if LEFT { 1 } else { -1 };
+    let mut stage = [[T::ZERO; L]; Q];
+    let mut src = [std::ptr::null::<T>(); Q];
     for q in 0..Q {
         let run = inp.runs[q];
-        h[q] = Pack(match inp.links[q].dx {
-            -1 => seam_window::<T, L, -1>(run, nx),
-            0 => seam_window::<T, L, 0>(run, nx),
-            _ => seam_window::<T, L, 1>(run, nx),
-        });
-        if wall {
-            h[q] += addp[q];
-        }
-    }
-    let r = if CONTRAST {
-        let flags = seam_window::<u8, L, 0>(inp.inside, nx);
-        if flags.iter().all(|f| *f == 0) {
-            *rout
+        let dx = inp.links[q].dx as isize;
+        if dx == wraps {
+            if LEFT {
+                // Columns −1 … L − 2.
+                stage[q][0] = run[nx - 1];
+                stage[q][1..].copy_from_slice(&run[..L - 1]);
+            } else {
+                // Columns nx − L + 1 … nx.
+                stage[q][..L - 1].copy_from_slice(&run[nx - L + 1..nx]);
+                stage[q][L - 1] = run[0];
+            }
+            src[q] = stage[q].as_ptr();
         } else {
-            Pack::select_rates(&flags, rin, rout)
+            // Columns x0 − dx … x0 − dx + L − 1, inside the run (nx ≥ L + 1).
+            src[q] = run[(x0 as isize - dx) as usize..][..L].as_ptr();
         }
-    } else {
-        *rout
-    };
-    let f = if FORCED {
-        (Pack(seam_window::<T, L, 0>(inp.fx, nx)), Pack(seam_window::<T, L, 0>(inp.fy, nx)))
-    } else {
-        (Pack::ZERO, Pack::ZERO)
-    };
-    collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
-    for q in 0..Q {
-        let run = &mut out[q * nx..(q + 1) * nx];
-        run[nx - half..].copy_from_slice(&h[q].0[..half]);
-        run[..half].copy_from_slice(&h[q].0[half..]);
     }
+    let mut dst = [std::ptr::null_mut::<T>(); Q];
+    for (q, d) in dst.iter_mut().enumerate() {
+        *d = out[q * nx + x0..][..L].as_mut_ptr();
+    }
+    // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at L
+    // values of run q of `out`, which no source overlaps; x0 + L ≤ nx.
+    unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
+}
+
+/// The interior packs of a row (when it has interior columns), then its two edge packs.
+#[inline(always)]
+fn edges_and_interior<
+    T: Real,
+    C: Collide,
+    const FORCED: bool,
+    const CONTRAST: bool,
+    const L: usize,
+    const WALL: bool,
+    const RELOAD: bool,
+>(
+    c: &PackLoop<'_, T, L>,
+    out: &mut [T],
+    interior: bool,
+) {
+    if interior {
+        pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
+    }
+    edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, out);
+    edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, out);
 }
 
 /// What the pack loop of one row reads (`update_row` checks the pointers once per row).
+#[derive(Clone, Copy)]
 struct PackLoop<'a, T: Real, const L: usize> {
     inp: &'a RowInputs<'a, T>,
     src: &'a [*const T; Q],
@@ -343,53 +364,83 @@ fn pack_loop<
 >(
     c: &PackLoop<'_, T, L>,
 ) {
-    let PackLoop { inp, src, dst, addp, rin, rout, body, no_body, wall, last } = *c;
-    let mut start = 1;
+    // By value: fields read through `c` would be loaded again after every store of the loop,
+    // which the compiler cannot tell from the stores to the destination runs.
+    let c = *c;
+    let mut start = L;
     loop {
-        let x0 = start.min(last);
-        let r = if CONTRAST {
-            // SAFETY: x0 + L ≤ nx ≤ inside.len() (asserted above). A raw read: the
-            // `from_fn` closure that built this mask was not inlined (8 % of the coupled
-            // step in a profile) and lost the caller's target features.
-            let flags: [u8; L] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; L]>().read_unaligned() };
-            if flags.iter().all(|f| *f == 0) {
-                // Most packs lie wholly outside every vesicle: no blend.
-                *rout
-            } else {
-                Pack::select_rates(&flags, rin, rout)
-            }
-        } else {
-            *rout
-        };
-        let f = if FORCED { (Pack::load(&inp.fx[x0..]), Pack::load(&inp.fy[x0..])) } else { (Pack::ZERO, Pack::ZERO) };
-        if !RELOAD {
-            let mut h = [Pack::<T, L>::ZERO; Q];
-            for q in 0..Q {
-                // SAFETY: x0 − dx ≥ 0 and x0 − dx + L ≤ nx (see above).
-                h[q] = Pack(unsafe { src[q].add(x0).cast::<[T; L]>().read_unaligned() });
-            }
-            if wall {
-                for q in 0..Q {
-                    h[q] += addp[q];
-                }
-            }
-            collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
-            for q in 0..Q {
-                // SAFETY: x0 + L ≤ nx − 1, inside run q of `out`.
-                unsafe { dst[q].add(x0).cast::<[T; L]>().write_unaligned(h[q].0) };
-            }
-        } else {
-            let mut h = Streams::<T, L, WALL> { src, dst, x0, add: addp };
-            collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
-        }
-        if x0 == last {
+        let x0 = start.min(c.last);
+        // SAFETY: L ≤ x0 ≤ nx − 2L (or 1 ≤ x0 when nx < 3L), so x0 − dx ≥ 0 and
+        // x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside run q of `out`.
+        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, c.src, c.dst, x0, x0) };
+        if x0 == c.last {
             break;
         }
-        // After the first pack (columns 1 … L), continue at column L so that the
-        // stores, and the loads of the directions with c_x = 0, start on a multiple of the
+        // The stores, and the loads of the directions with c_x = 0, start on a multiple of the
         // pack width: with rows a multiple of 8 nodes long in a 64-byte aligned buffer they
-        // then do not straddle cache lines. Column L is computed twice (same bits).
-        start = if start == 1 { L } else { start + L };
+        // do not straddle cache lines.
+        start += L;
+    }
+}
+
+/// One pack of `L` nodes, columns x0 … x0 + L − 1 of the row: their populations read from
+/// `src[q] + xs`, written to `dst[q] + xs` (`xs` = x0 for the interior packs, 0 for the edge
+/// packs, whose pointers point at their first lane already).
+///
+/// # Safety
+/// `src[q] + xs … + L` must be readable and `dst[q] + xs … + L` writable for every q, none of
+/// them overlapping a source; x0 + L ≤ nx.
+#[inline(always)]
+unsafe fn one_pack<
+    T: Real,
+    C: Collide,
+    const FORCED: bool,
+    const CONTRAST: bool,
+    const L: usize,
+    const WALL: bool,
+    const RELOAD: bool,
+>(
+    c: PackLoop<'_, T, L>,
+    src: &[*const T; Q],
+    dst: &[*mut T; Q],
+    x0: usize,
+    xs: usize,
+) {
+    let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = c;
+    let r = if CONTRAST {
+        // SAFETY: x0 + L ≤ nx ≤ inside.len() (asserted in `update_row`). A raw read: the
+        // `from_fn` closure that built this mask was not inlined (8 % of the coupled
+        // step in a profile) and lost the caller's target features.
+        let flags: [u8; L] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; L]>().read_unaligned() };
+        if flags.iter().all(|f| *f == 0) {
+            // Most packs lie wholly outside every vesicle: no blend.
+            *rout
+        } else {
+            Pack::select_rates(&flags, rin, rout)
+        }
+    } else {
+        *rout
+    };
+    let f = if FORCED { (Pack::load(&inp.fx[x0..]), Pack::load(&inp.fy[x0..])) } else { (Pack::ZERO, Pack::ZERO) };
+    if !RELOAD {
+        let mut h = [Pack::<T, L>::ZERO; Q];
+        for q in 0..Q {
+            // SAFETY: the caller's.
+            h[q] = Pack(unsafe { src[q].add(xs).cast::<[T; L]>().read_unaligned() });
+        }
+        if wall {
+            for q in 0..Q {
+                h[q] += addp[q];
+            }
+        }
+        collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
+        for q in 0..Q {
+            // SAFETY: the caller's.
+            unsafe { dst[q].add(xs).cast::<[T; L]>().write_unaligned(h[q].0) };
+        }
+    } else {
+        let mut h = Streams::<T, L, WALL> { src, dst, x0: xs, add: addp };
+        collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
     }
 }
 

@@ -81,20 +81,23 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
 
 fn check<T: Real + PartialEq>() {
     let channel = Boundary::Channel { lat_u_wall: 0.05 };
-    // In x — 200: many packs and an overlapping last one; 17: two overlapping packs; 10:
-    // exactly one pack of eight lanes (8 + 2); 9, 6, 5, 2: too narrow for eight lanes (all
-    // columns wrapped). The four f64 lanes of AVX2: one pack at 6, overlapping ones at 9, 10
-    // and 17, none at 5 and 2. Every width with packs also takes the seam pack of the two
-    // edge columns (at 6 and 10 its lanes cover every column the interior packs do not), and
-    // TRT on AVX2 the reloading form (`Streams`). In y — a
+    // In x, for packs of L lanes (eight f32 or four f64 on AVX2): a row of at least 2L
+    // columns has two edge packs (columns 0 … L−1 and nx−L … nx−1, their reads across the
+    // seam staged) and interior packs between them from column L; narrower rows go column by
+    // column. f32 — 200: 23 interior packs on pack boundaries; 30: two, the last shifted
+    // left to overlap the first; 24: one; 17: one, overlapping both edge packs; 16: the two
+    // edge packs alone; 10 and below: no packs. f64 — 200: 48 interior packs; 30: six, the
+    // last overlapping; 24: four; 17, 10, 9: three, one, one, the last overlapping; 8: the
+    // edge packs alone; 6, 5, 2: no packs. TRT on AVX2 takes the
+    // reloading form (`Streams`) in every pack, the edge packs included. In y — a
     // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
     // seam), of 3 (row 2 overwrites row 0, which it then reads across the seam from the
     // saved copy), of 2 and of 1 (every neighbour a seam row, nothing overwritten that is
     // still read); a channel of 3 (two wall rows around one) and of 2 (the fewest). The short
-    // grids only with packs in x (nx ≥ 10): the narrow ones add no row handling the 23-row
-    // grids do not test.
+    // grids only at nx ≥ 10: the narrow ones add no row handling the 23-row grids do not
+    // test.
     let mut scenes = Vec::new();
-    for nx in [200usize, 17, 10, 9, 6, 5, 2] {
+    for nx in [200usize, 30, 24, 17, 16, 10, 9, 8, 6, 5, 2] {
         for (ny, boundary) in [
             (23, channel),
             (23, Boundary::PeriodicBox),
