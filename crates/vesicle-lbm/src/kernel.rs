@@ -141,6 +141,15 @@ const LANES: usize = 8;
 /// docs/performance.md). The bits are the same: the lanes are independent nodes.
 const AVX2_F64_LANES: usize = 4;
 
+/// Packs of at least this many lanes take the edge columns of a row as two edge packs
+/// (`edge_pack`), narrower ones (the four f64 lanes of AVX2) as one seam pack (`seam_pack`).
+/// Measured in one process (`benches/ab/ab.sh c02e49d … box:…:avx2`, Zen 4, sixteenth
+/// session): with edge packs the AVX2 f64 TRT box ran 0.93–0.97× as fast as with the seam
+/// pack, since staging the wrapped directions costs about as much per row as the one pack it
+/// saves out of 51 (the f64 AVX2 row's samples outside its pack loop rose from 8 to 12 %);
+/// with eight lanes it saves one of 26 and the edge packs won (see `edge_pack`).
+const EDGE_PACK_LANES: usize = 8;
+
 /// One pack of nodes read from the source runs and written to the destination runs
 /// (`Populations`). A population is loaded again each time the collision asks for it: after the
 /// first store of the pack the compiler cannot tell the destination from the sources, so it
@@ -197,7 +206,10 @@ pub(crate) fn update_row<
     // Rows next to a moving wall add Ladd's term; elsewhere the populations are copied as they
     // are (the reference path follows the same rule, so the bits agree).
     let wall = links.iter().any(|l| l.add != 0.0);
-    if nx >= 2 * L {
+    // Rows of packs of at least `EDGE_PACK_LANES` lanes take two edge packs, narrower ones
+    // the seam pack (`edge_pack`, `seam_pack`).
+    let edges = L >= EDGE_PACK_LANES;
+    if (edges && nx >= 2 * L) || (!edges && nx >= L + 2) {
         let mut addp = [Pack::<T, L>::ZERO; Q];
         for q in 0..Q {
             addp[q] = Pack::splat(add[q]);
@@ -210,7 +222,7 @@ pub(crate) fn update_row<
         // multiple of L the last pack is shifted left to end at nx − L − 1 and overlaps the one
         // before it, recomputing a few columns from the same inputs (same bits), so there is
         // no scalar tail. The edge packs take the rest (`edge_pack`).
-        let last = nx - 2 * L;
+        let last = if edges { nx - 2 * L } else { nx - 1 - L };
         // Raw run pointers, checked once here, so that the hot loop has no bounds checks and
         // keeps 18 pointers in registers instead of 18 slices (pointer + length) on the stack.
         // Column x of direction q reads element x − dx of its source run; for the interior
@@ -235,7 +247,7 @@ pub(crate) fn update_row<
         // With `RELOAD` the row is unswitched on `wall`, so that each load of a population is
         // one vector load (`Streams::get`); the row that keeps its packs tests it once per pack.
         // The two edge packs (across the periodic seam in x) after the interior ones.
-        let interior = nx > 2 * L;
+        let interior = !edges || nx > 2 * L;
         match (RELOAD, wall) {
             (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx, out, interior),
             (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx, out, interior),
@@ -249,22 +261,91 @@ pub(crate) fn update_row<
     wall_momentum(runs, links, nx)
 }
 
+/// The `L` values of `run` at columns nx − L/2 + k − DX (mod nx), k = 0 … L − 1: what lane k
+/// of the seam pack (column nx − L/2 + k, mod nx) pulls along a link with c_x = DX. Two
+/// vector loads, the last L and the first L values of the run, and a shuffle fixed at
+/// compile time. Needs nx ≥ L.
+#[inline(always)]
+fn seam_window<U: Copy, const L: usize, const DX: isize>(run: &[U], nx: usize) -> [U; L] {
+    let tail: [U; L] = run[nx - L..nx].try_into().expect("nx >= L");
+    let head: [U; L] = run[..L].try_into().expect("nx >= L");
+    // Index j into tail ++ head: the column L/2 … before the seam, so j = L/2 + k − DX.
+    std::array::from_fn(|k| {
+        let j = (L / 2 + k) as isize - DX;
+        if j < L as isize {
+            tail[j as usize]
+        } else {
+            head[j as usize - L]
+        }
+    })
+}
+
+/// The two edge columns of a row in one pack of `L` lanes: columns nx − L/2 … nx − 1 and
+/// 0 … L/2 − 1 across the periodic seam in x, with their wrapped reads (`seam_window`). The
+/// lanes next to the edges were computed by the interior packs already, from the same inputs,
+/// so storing them again changes no bit. Replaces two scalar columns (`update_column`): with
+/// them, 10 % of the AVX2 row's samples fell outside its pack loop; in one process the seam
+/// pack made the f64 box 1.03× faster, and f32 no faster (docs/performance.md, thirteenth
+/// session). Used for packs of fewer than `EDGE_PACK_LANES` lanes (`edge_pack`).
+#[inline(always)]
+fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const L: usize>(
+    c: &PackLoop<'_, T, L>,
+    out: &mut [T],
+) {
+    let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = *c;
+    let nx = inp.grid.nx;
+    let half = L / 2;
+    let mut h = [Pack::<T, L>::ZERO; Q];
+    for q in 0..Q {
+        let run = inp.runs[q];
+        h[q] = Pack(match inp.links[q].dx {
+            -1 => seam_window::<T, L, -1>(run, nx),
+            0 => seam_window::<T, L, 0>(run, nx),
+            _ => seam_window::<T, L, 1>(run, nx),
+        });
+        if wall {
+            h[q] += addp[q];
+        }
+    }
+    let r = if CONTRAST {
+        let flags = seam_window::<u8, L, 0>(inp.inside, nx);
+        if flags.iter().all(|f| *f == 0) {
+            *rout
+        } else {
+            Pack::select_rates(&flags, rin, rout)
+        }
+    } else {
+        *rout
+    };
+    let f = if FORCED {
+        (Pack(seam_window::<T, L, 0>(inp.fx, nx)), Pack(seam_window::<T, L, 0>(inp.fy, nx)))
+    } else {
+        (Pack::ZERO, Pack::ZERO)
+    };
+    collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
+    for q in 0..Q {
+        let run = &mut out[q * nx..(q + 1) * nx];
+        run[nx - half..].copy_from_slice(&h[q].0[..half]);
+        run[..half].copy_from_slice(&h[q].0[half..]);
+    }
+}
+
 /// One edge pack of a row: columns 0 … L − 1 (`LEFT`) or nx − L … nx − 1, the packs whose
 /// reads cross the periodic seam in x. One lane of the directions with c_x = +1 (left edge)
 /// or −1 (right edge) pulls from the other end of the row; those directions read their `L`
 /// values from a copy in `stage` (`L` values in row order, the wrapped one in place), every
 /// other direction straight from its run. Then the pack is one of `pack_loop`'s
 /// (`one_pack`). With the edge packs the interior packs start at column L and stay on
-/// pack-width boundaries: when nx is a multiple of L no column is computed twice. Before, a
-/// seam pack of the two edge columns (its reads wrapped by shuffles), a first interior pack at
-/// column 1 and a last one shifted left computed 51 packs of four f64 lanes for a row of 200
-/// nodes, 26 of eight f32 lanes; now 50 and 25. Measured in one process against that
-/// (`benches/ab/ab.sh c02e49d`, sixteenth session, medians of block pairs): the 200² box
-/// 1.04–1.07× f64 TRT, 1.06–1.08× f32 TRT, 0.98–1.05× f64 BGK, 1.04× f32 BGK; the paper-size
-/// coupled run 1.06× f32 (Λ = 4), 1.03× f64 (Λ = 8). Building the edge windows from
-/// shuffles instead of `stage` was slower (0.93× f64, 0.91× f32 box), and so was reading
-/// `PackLoop` through a reference in the loop (0.84–0.88× f64: its fields were loaded again
-/// after every store).
+/// pack-width boundaries: when nx is a multiple of L no column is computed twice. With a seam
+/// pack instead (`seam_pack`), a first interior pack at column 1 and a last one shifted left,
+/// a row of 200 nodes takes 26 packs of eight lanes; with edge packs 25. Measured in one
+/// process against that (`benches/ab/ab.sh c02e49d`, Zen 4 with AVX-512, sixteenth session,
+/// medians of block pairs): the 200² box 1.05–1.07× f64 TRT, 1.06–1.08× f32 TRT, 1.04× f32
+/// BGK; the paper-size coupled run 1.04–1.06× f32 (Λ = 4) and 1.03–1.06× f64 (Λ = 8); the
+/// AVX2 f32 box 1.01×. Building the edge windows from shuffles instead of `stage` was slower
+/// (0.93× f64, 0.91× f32 box, Zen 3), and so was reading `PackLoop` through a reference in
+/// the loop (0.84–0.88× f64: its fields were loaded again after every store). For four f64
+/// lanes the seam pack stays (`EDGE_PACK_LANES`).
 #[inline(always)]
 fn edge_pack<
     T: Real,
@@ -313,7 +394,8 @@ fn edge_pack<
     unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
 }
 
-/// The interior packs of a row (when it has interior columns), then its two edge packs.
+/// The interior packs of a row (when it has interior columns), then its edge columns: two
+/// edge packs, or for packs of fewer than `EDGE_PACK_LANES` lanes the seam pack.
 #[inline(always)]
 fn edges_and_interior<
     T: Real,
@@ -331,8 +413,12 @@ fn edges_and_interior<
     if interior {
         pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
     }
-    edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, out);
-    edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, out);
+    if L >= EDGE_PACK_LANES {
+        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, out);
+        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, out);
+    } else {
+        seam_pack::<T, C, FORCED, CONTRAST, L>(c, out);
+    }
 }
 
 /// What the pack loop of one row reads (`update_row` checks the pointers once per row).
@@ -367,19 +453,23 @@ fn pack_loop<
     // By value: fields read through `c` would be loaded again after every store of the loop,
     // which the compiler cannot tell from the stores to the destination runs.
     let c = *c;
-    let mut start = L;
+    let (src, dst) = (c.src, c.dst);
+    // The first interior column: L after two edge packs, 1 after a seam pack.
+    let mut start = if L >= EDGE_PACK_LANES { L } else { 1 };
     loop {
         let x0 = start.min(c.last);
-        // SAFETY: L ≤ x0 ≤ nx − 2L (or 1 ≤ x0 when nx < 3L), so x0 − dx ≥ 0 and
-        // x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside run q of `out`.
-        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, c.src, c.dst, x0, x0) };
+        // SAFETY: 1 ≤ x0 ≤ last (nx − 2L with edge packs, nx − 1 − L with the seam pack), so
+        // x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside
+        // run q of `out`.
+        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
         if x0 == c.last {
             break;
         }
         // The stores, and the loads of the directions with c_x = 0, start on a multiple of the
-        // pack width: with rows a multiple of 8 nodes long in a 64-byte aligned buffer they
-        // do not straddle cache lines.
-        start += L;
+        // pack width (after a first pack at column 1, column L is computed twice, same bits):
+        // with rows a multiple of 8 nodes long in a 64-byte aligned buffer they do not
+        // straddle cache lines.
+        start = (start / L + 1) * L;
     }
 }
 

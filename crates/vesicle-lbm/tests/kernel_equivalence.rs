@@ -81,14 +81,15 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
 
 fn check<T: Real + PartialEq>() {
     let channel = Boundary::Channel { lat_u_wall: 0.05 };
-    // In x, for packs of L lanes (eight f32 or four f64 on AVX2): a row of at least 2L
-    // columns has two edge packs (columns 0 … L−1 and nx−L … nx−1, their reads across the
-    // seam staged) and interior packs between them from column L; narrower rows go column by
-    // column. f32 — 200: 23 interior packs on pack boundaries; 30: two, the last shifted
-    // left to overlap the first; 24: one; 17: one, overlapping both edge packs; 16: the two
-    // edge packs alone; 10 and below: no packs. f64 — 200: 48 interior packs; 30: six, the
-    // last overlapping; 24: four; 17, 10, 9: three, one, one, the last overlapping; 8: the
-    // edge packs alone; 6, 5, 2: no packs. TRT on AVX2 takes the
+    // In x — packs of eight lanes (f32, and f64 on AVX-512): a row of at least 16 columns
+    // has two edge packs (columns 0 … 7 and nx−8 … nx−1, their reads across the seam staged)
+    // and interior packs between them from column 8; 200: 23 interior packs on pack
+    // boundaries; 30: two, the last shifted left to overlap the first; 24: one; 17: one,
+    // overlapping both edge packs; 16: the edge packs alone; 10 and below: column by column.
+    // The four f64 lanes of AVX2 take the seam pack of the two edge columns instead, then
+    // interior packs from column 1 (column 4 computed twice), the last one shifted left to
+    // end at column nx − 2 (overlapping the one before it at 200, 30 and 10); one pack at 6
+    // (the seam pack covers the rest), none at 5 and 2. TRT on AVX2 takes the
     // reloading form (`Streams`) in every pack, the edge packs included. In y — a
     // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
     // seam), of 3 (row 2 overwrites row 0, which it then reads across the seam from the
