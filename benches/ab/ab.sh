@@ -11,8 +11,9 @@
 # Usage: benches/ab/ab.sh BASE [ROUNDS] [PARAMS_JSON]
 #   BASE: a commit; ROUNDS: sample-block pairs (default 200); PARAMS_JSON: the run's
 #   parameters, as in a job's "params" (default: the paper-size case of `bench run`, f32), or
-#   box:PRECISION:COLLISION:NX:NY:STEPS for the fluid alone in the periodic box of
-#   `bench kernel` (e.g. box:f64:trt:200:200:200), for changes to the kernel.
+#   box:PRECISION:COLLISION:NX:NY:STEPS[:PATH] for the fluid alone in the periodic box of
+#   `bench kernel` (e.g. box:f64:trt:200:200:200:avx2; PATH avx512, avx2 or portable
+#   forces a kernel path), for changes to the kernel.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 repo="$(cd "$here/../.." && pwd)"

@@ -3,8 +3,9 @@
 //! ABBA order so that a drift of the host's speed cancels. Prints the total time of each, their
 //! ratio, the median of the block pairs' ratios, and whether both ended in the same state.
 //! abx ROUNDS 'PARAMS_JSON'
-//! abx ROUNDS box:PRECISION:COLLISION:NX:NY:STEPS — the fluid alone, the periodic box of
-//! `bench kernel` (STEPS steps per block), for changes to the kernel.
+//! abx ROUNDS box:PRECISION:COLLISION:NX:NY:STEPS[:PATH] — the fluid alone, the periodic box of
+//! `bench kernel` (STEPS steps per block), for changes to the kernel; PATH (avx512, avx2,
+//! portable) forces a kernel path in both, else each takes the CPU's widest.
 use std::ops::ControlFlow;
 use std::time::Instant;
 
@@ -22,7 +23,7 @@ impl old::Observer for One {
 
 /// The periodic box of `bench kernel` (τ = 0.8, a gentle initial flow) in both versions.
 macro_rules! fluid_box {
-    ($krate:ident, $t:ty, $coll:expr, $nx:expr, $ny:expr) => {{
+    ($krate:ident, $t:ty, $coll:expr, $nx:expr, $ny:expr, $path:expr) => {{
         let collision =
             if $coll == "bgk" { $krate::CollisionKind::Bgk } else { $krate::CollisionKind::Trt { magic: 0.1875 } };
         let cfg = $krate::FluidConfig {
@@ -36,6 +37,12 @@ macro_rules! fluid_box {
             threads: 1,
         };
         let mut f = $krate::Fluid::<$t>::new(cfg).unwrap();
+        match $path {
+            Some("avx2") => f.set_kernel_path($krate::KernelPath::Avx2).unwrap(),
+            Some("portable") => f.set_kernel_path($krate::KernelPath::Portable).unwrap(),
+            Some("avx512") => f.set_kernel_path($krate::KernelPath::Avx512).unwrap(),
+            _ => {}
+        }
         f.init_with(|x, y| $krate::NodeInit {
             rho: 1.0,
             u: [0.01 * ((y as f64) * 0.1).sin(), 0.01 * ((x as f64) * 0.1).cos()],
@@ -46,9 +53,10 @@ macro_rules! fluid_box {
 }
 
 macro_rules! box_ab {
-    ($t:ty, $coll:expr, $nx:expr, $ny:expr, $steps:expr, $rounds:expr) => {{
-        let mut fnew = fluid_box!(new, $t, $coll, $nx, $ny);
-        let mut fold = fluid_box!(old, $t, $coll, $nx, $ny);
+    ($t:ty, $coll:expr, $nx:expr, $ny:expr, $steps:expr, $rounds:expr, $path:expr) => {{
+        let mut fnew = fluid_box!(new, $t, $coll, $nx, $ny, $path);
+        let mut fold = fluid_box!(old, $t, $coll, $nx, $ny, $path);
+        println!("kernel path: {:?}", fnew.kernel_path());
         let (mut tn, mut to) = (0.0, 0.0);
         let mut ratios = vec![];
         for r in 0..$rounds + 1 {
@@ -95,8 +103,8 @@ fn main() {
         let (nx, ny, steps): (usize, usize, usize) =
             (f[2].parse().unwrap(), f[3].parse().unwrap(), f[4].parse().unwrap());
         match f[0] {
-            "f64" => box_ab!(f64, f[1], nx, ny, steps, rounds),
-            _ => box_ab!(f32, f[1], nx, ny, steps, rounds),
+            "f64" => box_ab!(f64, f[1], nx, ny, steps, rounds, f.get(5).copied()),
+            _ => box_ab!(f32, f[1], nx, ny, steps, rounds, f.get(5).copied()),
         }
         return;
     }
