@@ -18,11 +18,13 @@
 //!   `Streams` instead: each population is loaded again where the collision needs it a second
 //!   time, and each pair is stored as soon as it is relaxed, so that fewer packs stay live
 //!   across the division. Raw run pointers checked once per row keep bounds checks and slice
-//!   lengths out of the loop. The first and the last `L` columns, whose reads cross the
-//!   periodic seam in x, are two edge packs (`edge_pack`, the wrapped directions staged in a
-//!   small copy); the interior packs between them start on pack-width boundaries, and when nx
-//!   is not a multiple of `L` the last one overlaps the one before it instead of leaving a
-//!   scalar tail. This replaced a chunked kernel that
+//!   lengths out of the loop. With eight lanes the first and the last eight columns, whose
+//!   reads cross the periodic seam in x, are two edge packs (`edge_pack`, the wrapped
+//!   directions staged in a small copy), and the interior packs between them start on
+//!   pack-width boundaries; with the four f64 lanes of AVX2 the two edge columns go in one
+//!   seam pack (`seam_pack`, its reads wrapped by fixed shuffles) and the interior packs
+//!   start at column 1 (`EDGE_PACK_LANES`). The last interior pack overlaps the one before it
+//!   instead of leaving a scalar tail. This replaced a chunked kernel that
 //!   staged every chunk in a stack buffer (118 → 121–146 MLUPS f64 TRT at 200²,
 //!   docs/performance.md).
 //!
