@@ -149,7 +149,9 @@ const AVX2_F64_LANES: usize = 4;
 /// session): with edge packs the AVX2 f64 TRT box ran 0.93–0.97× as fast as with the seam
 /// pack, since staging the wrapped directions costs about as much per row as the one pack it
 /// saves out of 51 (the f64 AVX2 row's samples outside its pack loop rose from 8 to 12 %);
-/// with eight lanes it saves one of 26 and the edge packs won (see `edge_pack`).
+/// with eight lanes it saves one of 26 and the edge packs won (see `edge_pack`). With the
+/// staging moved ahead of the interior packs (`stage_edge`) four-lane edge packs measured
+/// 0.99× and 1.01× (median, total) against the seam pack: no gain, so the seam pack stays.
 const EDGE_PACK_LANES: usize = 8;
 
 /// One pack of nodes read from the source runs and written to the destination runs
@@ -361,31 +363,21 @@ fn edge_pack<
 >(
     c: &PackLoop<'_, T, L>,
     out: &mut [T],
+    stage: &[[T; L]; Q],
 ) {
     let inp = c.inp;
     let nx = inp.grid.nx;
     let x0 = if LEFT { 0 } else { nx - L };
     let wraps: isize = if LEFT { 1 } else { -1 };
-    let mut stage = [[T::ZERO; L]; Q];
     let mut src = [std::ptr::null::<T>(); Q];
     for q in 0..Q {
-        let run = inp.runs[q];
         let dx = inp.links[q].dx as isize;
-        if dx == wraps {
-            if LEFT {
-                // Columns −1 … L − 2.
-                stage[q][0] = run[nx - 1];
-                stage[q][1..].copy_from_slice(&run[..L - 1]);
-            } else {
-                // Columns nx − L + 1 … nx.
-                stage[q][..L - 1].copy_from_slice(&run[nx - L + 1..nx]);
-                stage[q][L - 1] = run[0];
-            }
-            src[q] = stage[q].as_ptr();
+        src[q] = if dx == wraps {
+            stage[q].as_ptr()
         } else {
             // Columns x0 − dx … x0 − dx + L − 1, inside the run (nx ≥ L + 1).
-            src[q] = run[(x0 as isize - dx) as usize..][..L].as_ptr();
-        }
+            inp.runs[q][(x0 as isize - dx) as usize..][..L].as_ptr()
+        };
     }
     let mut dst = [std::ptr::null_mut::<T>(); Q];
     for (q, d) in dst.iter_mut().enumerate() {
@@ -394,6 +386,31 @@ fn edge_pack<
     // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at L
     // values of run q of `out`, which no source overlaps; x0 + L ≤ nx.
     unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
+}
+
+/// The `L` values that the directions with c_x = +1 (`LEFT`: columns −1 … L − 2 of the
+/// left edge pack) or −1 (columns nx − L + 1 … nx of the right one) pull across the seam, in
+/// row order with the wrapped one in place; the other directions' entries stay unused. Filled
+/// before the interior packs and read after them. Filled right before its edge pack, the
+/// AVX-512 f64 box ran 1.05× slower (f32 1.01×, AVX2 f32 1.03×; `benches/ab/ab.sh`, Zen 4,
+/// sixteenth session). Our reading: a pack load right after the scalar stores that built it
+/// cannot be forwarded from them and waits until they are written.
+#[inline(always)]
+fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>, stage: &mut [[T; L]; Q]) {
+    let nx = inp.grid.nx;
+    let wraps: isize = if LEFT { 1 } else { -1 };
+    for q in 0..Q {
+        if inp.links[q].dx as isize == wraps {
+            let run = inp.runs[q];
+            if LEFT {
+                stage[q][0] = run[nx - 1];
+                stage[q][1..].copy_from_slice(&run[..L - 1]);
+            } else {
+                stage[q][..L - 1].copy_from_slice(&run[nx - L + 1..nx]);
+                stage[q][L - 1] = run[0];
+            }
+        }
+    }
 }
 
 /// The interior packs of a row (when it has interior columns), then its edge columns: two
@@ -412,13 +429,20 @@ fn edges_and_interior<
     out: &mut [T],
     interior: bool,
 ) {
-    if interior {
-        pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
-    }
     if L >= EDGE_PACK_LANES {
-        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, out);
-        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, out);
+        let mut left = [[T::ZERO; L]; Q];
+        let mut right = [[T::ZERO; L]; Q];
+        stage_edge::<T, L, true>(c.inp, &mut left);
+        stage_edge::<T, L, false>(c.inp, &mut right);
+        if interior {
+            pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
+        }
+        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, out, &left);
+        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, out, &right);
     } else {
+        if interior {
+            pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
+        }
         seam_pack::<T, C, FORCED, CONTRAST, L>(c, out);
     }
 }
