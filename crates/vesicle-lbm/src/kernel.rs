@@ -728,8 +728,9 @@ struct PageAligned([u8; 8]);
 /// the frame, so the spill slots sit at the same page offsets in every process and behind
 /// every caller; at that build's offsets all 16 caller offsets ran at 181–193 MLUPS, and with
 /// the four-lane f64 packs since (`AVX2_F64_LANES`) at 205–208. Cost: an `and` of the stack
-/// pointer per row. Not done for AVX-512, whose host was not available to check that its
-/// fixed offsets are good ones.
+/// pointer per row. Not needed for AVX-512: on a Zen 4 the AVX-512 row ran alike from all 16
+/// caller offsets (slowest/fastest 0.974 f64 TRT, 0.953 f32 TRT, `examples/stack_offset.rs`
+/// with 10 rounds, sixteenth session).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
