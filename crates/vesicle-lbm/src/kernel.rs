@@ -222,15 +222,16 @@ pub(crate) fn update_row<
         let rout = Pack::rates(inp.rates_out);
         let body = (Pack::<T, L>::splat(inp.body.0), Pack::<T, L>::splat(inp.body.1));
         let no_body = inp.body.0 == T::ZERO && inp.body.1 == T::ZERO;
-        // Interior columns L … nx − L − 1 in packs on pack-width boundaries; when nx is not a
-        // multiple of L the last pack is shifted left to end at nx − L − 1 and overlaps the one
-        // before it, recomputing a few columns from the same inputs (same bits), so there is
-        // no scalar tail. The edge packs take the rest (`edge_pack`).
+        // Interior columns in packs: L … nx − L − 1 between two edge packs (`edge_pack`), or
+        // 1 … nx − 2 beside a seam pack (`seam_pack`). The last pack is shifted left to end at
+        // the last interior column and overlaps the one before it where the packs do not fit
+        // exactly, recomputing a few columns from the same inputs (same bits), so there is no
+        // scalar tail.
         let last = if edges { nx - 2 * L } else { nx - 1 - L };
         // Raw run pointers, checked once here, so that the hot loop has no bounds checks and
         // keeps 18 pointers in registers instead of 18 slices (pointer + length) on the stack.
         // Column x of direction q reads element x − dx of its source run; for the interior
-        // columns x in L … nx − L − 1 (L ≥ 1) and |dx| ≤ 1 that is inside the run.
+        // columns (1 ≤ x, x + L ≤ nx − 1) and |dx| ≤ 1 that is inside the run.
         let mut src = [std::ptr::null::<T>(); Q];
         for q in 0..Q {
             assert!(runs[q].len() >= nx && links[q].dx.abs() <= 1);
@@ -250,7 +251,8 @@ pub(crate) fn update_row<
             PackLoop { inp, src: &src, dst: &dst, addp: &addp, rin: &rin, rout: &rout, body, no_body, wall, last };
         // With `RELOAD` the row is unswitched on `wall`, so that each load of a population is
         // one vector load (`Streams::get`); the row that keeps its packs tests it once per pack.
-        // The two edge packs (across the periodic seam in x) after the interior ones.
+        // The edge columns, whose reads cross the periodic seam in x, with the interior packs
+        // (`edges_and_interior`).
         let interior = !edges || nx > 2 * L;
         match (RELOAD, wall) {
             (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx, out, interior),
