@@ -21,6 +21,35 @@ impl old::Observer for One {
     }
 }
 
+/// Times `block(true)` (new) and `block(false)` (old) in `rounds` pairs, alternately first
+/// (ABBA), after one pair not counted (warm-up). Returns the total seconds of each and the
+/// pairs' old/new ratios, sorted.
+fn abba(rounds: usize, mut block: impl FnMut(bool)) -> (f64, f64, Vec<f64>) {
+    let (mut tn, mut to) = (0.0, 0.0);
+    let mut ratios = vec![];
+    for r in 0..rounds + 1 {
+        let order = if r % 2 == 0 { [true, false] } else { [false, true] };
+        let (mut cn, mut co) = (0.0, 0.0);
+        for is_new in order {
+            let t = Instant::now();
+            block(is_new);
+            let dt = t.elapsed().as_secs_f64();
+            if is_new {
+                cn = dt
+            } else {
+                co = dt
+            }
+        }
+        if r > 0 {
+            tn += cn;
+            to += co;
+            ratios.push(co / cn);
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    (tn, to, ratios)
+}
+
 /// The periodic box of `bench kernel` (τ = 0.8, a gentle initial flow) in both versions.
 macro_rules! fluid_box {
     ($krate:ident, $t:ty, $coll:expr, $nx:expr, $ny:expr, $path:expr) => {{
@@ -57,34 +86,15 @@ macro_rules! box_ab {
         let mut fnew = fluid_box!(new, $t, $coll, $nx, $ny, $path);
         let mut fold = fluid_box!(old, $t, $coll, $nx, $ny, $path);
         println!("kernel path: {:?}", fnew.kernel_path());
-        let (mut tn, mut to) = (0.0, 0.0);
-        let mut ratios = vec![];
-        for r in 0..$rounds + 1 {
-            let order = if r % 2 == 0 { [true, false] } else { [false, true] };
-            let (mut cn, mut co) = (0.0, 0.0);
-            for is_new in order {
-                let t = Instant::now();
-                for _ in 0..$steps {
-                    if is_new {
-                        fnew.step();
-                    } else {
-                        fold.step();
-                    }
-                }
-                let dt = t.elapsed().as_secs_f64();
+        let (tn, to, ratios) = abba($rounds, |is_new| {
+            for _ in 0..$steps {
                 if is_new {
-                    cn = dt
+                    fnew.step();
                 } else {
-                    co = dt
+                    fold.step();
                 }
             }
-            if r > 0 {
-                tn += cn;
-                to += co;
-                ratios.push(co / cn);
-            }
-        }
-        ratios.sort_by(f64::total_cmp);
+        });
         let cells = ($nx * $ny * $steps * $rounds) as f64;
         let same = fnew.populations().iter().zip(&fold.populations()).all(|(x, y)| x.to_bits() == y.to_bits());
         println!(
@@ -112,32 +122,13 @@ fn main() {
     let po: old::Params = serde_json::from_str(json).unwrap();
     let mut sn = new::Simulation::new(pn).unwrap();
     let mut so = old::Simulation::new(po).unwrap();
-    let (mut tn, mut to) = (0.0, 0.0);
-    let mut ratios = vec![];
-    let (mut cn, mut co) = (0.0, 0.0);
-    for r in 0..rounds + 1 {
-        let order = if r % 2 == 0 { [true, false] } else { [false, true] };
-        for is_new in order {
-            let t = Instant::now();
-            if is_new {
-                let _ = sn.run(&mut One);
-            } else {
-                let _ = so.run(&mut One);
-            }
-            let dt = t.elapsed().as_secs_f64();
-            if is_new {
-                cn = dt
-            } else {
-                co = dt
-            }
+    let (tn, to, ratios) = abba(rounds, |is_new| {
+        if is_new {
+            let _ = sn.run(&mut One);
+        } else {
+            let _ = so.run(&mut One);
         }
-        if r > 0 {
-            tn += cn;
-            to += co;
-            ratios.push(co / cn);
-        }
-    }
-    ratios.sort_by(f64::total_cmp);
+    });
     let a = sn.checkpoint();
     let b = so.checkpoint();
     let same = a.populations.len() == b.populations.len()
