@@ -253,11 +253,10 @@ pub(crate) fn update_row<
         // one vector load (`Streams::get`); the row that keeps its packs tests it once per pack.
         // The edge columns, whose reads cross the periodic seam in x, with the interior packs
         // (`edges_and_interior`).
-        let interior = !edges || nx > 2 * L;
         match (RELOAD, wall) {
-            (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx, out, interior),
-            (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx, out, interior),
-            (false, _) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, false>(&ctx, out, interior),
+            (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx, out),
+            (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx, out),
+            (false, _) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, false>(&ctx, out),
         }
     } else {
         for x in 0..nx {
@@ -415,8 +414,8 @@ fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>,
     }
 }
 
-/// The interior packs of a row (when it has interior columns), then its edge columns: two
-/// edge packs, or for packs of fewer than `EDGE_PACK_LANES` lanes the seam pack.
+/// The interior packs of a row, then its edge columns: two edge packs, or for packs of fewer
+/// than `EDGE_PACK_LANES` lanes the seam pack.
 #[inline(always)]
 fn edges_and_interior<
     T: Real,
@@ -429,22 +428,20 @@ fn edges_and_interior<
 >(
     c: &PackLoop<'_, T, L>,
     out: &mut [T],
-    interior: bool,
 ) {
     if L >= EDGE_PACK_LANES {
         let mut left = [[T::ZERO; L]; Q];
         let mut right = [[T::ZERO; L]; Q];
         stage_edge::<T, L, true>(c.inp, &mut left);
         stage_edge::<T, L, false>(c.inp, &mut right);
-        if interior {
+        // A row of exactly 2L columns is the two edge packs alone.
+        if c.inp.grid.nx > 2 * L {
             pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
         }
         edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, out, &left);
         edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, out, &right);
     } else {
-        if interior {
-            pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
-        }
+        pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
         seam_pack::<T, C, FORCED, CONTRAST, L>(c, out);
     }
 }
