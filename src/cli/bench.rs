@@ -400,8 +400,8 @@ pub struct KernelArgs {
     /// Print JSON (one object for one case, an array for the matrix).
     #[arg(long)]
     json: bool,
-    /// Kernel path: reference, portable, avx2, avx512 (default: the fastest for the precision and collision:
-    /// AVX-512, except AVX2 for f32 BGK, `KernelPath::detect_for`).
+    /// Kernel path: reference, portable, avx2, avx512 (default: the widest this CPU runs,
+    /// `KernelPath::detect_for`).
     #[arg(long, value_parser = ["reference", "portable", "avx2", "avx512"])]
     simd: Option<String>,
 }

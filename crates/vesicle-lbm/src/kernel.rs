@@ -12,13 +12,13 @@
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
 //! - `update_row`: the interior columns in packs of 8 neighbouring nodes (4 for f64 on AVX2,
-//!   `AVX2_F64_LANES`; `simd::Pack`): load one pack per direction straight from its source
+//!   `AVX2_F64_LANES`; 16 for f32 on AVX-512, `AVX512_F32_LANES`; `simd::Pack`): load one pack per direction straight from its source
 //!   run, collide the pack (the same generic collision code, instantiated lane-wise), store
 //!   one pack per direction into the destination. On the AVX2 path TRT reads the runs through
 //!   `Streams` instead: each population is loaded again where the collision needs it a second
 //!   time, and each pair is stored as soon as it is relaxed, so that fewer packs stay live
 //!   across the division. Raw run pointers checked once per row keep bounds checks and slice
-//!   lengths out of the loop. With eight lanes the first and the last eight columns, whose
+//!   lengths out of the loop. With L ≥ 8 lanes the first and the last L columns, whose
 //!   reads cross the periodic seam in x, are two edge packs (`edge_pack`, the wrapped
 //!   directions staged in a small copy), and the interior packs between them start on
 //!   pack-width boundaries; with the four f64 lanes of AVX2 the two edge columns go in one
@@ -130,12 +130,22 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
     wall_momentum_reference(runs, inp.links, inp.grid.nx)
 }
 
-/// Lanes per pack: one AVX-512 register of f64. 8 for f32 too: 16 (a full register) measured
-/// 150–200 MLUPS against 210–250 at 200² (register pressure: 9 populations × 16 lanes plus the
-/// temporaries of TRT). Retried on the AVX-512 path alone with the current kernel (sixth
-/// session of 2026-12-13): slower in every interleaved pair, by about 25 % at 200² (docs/performance.md).
-/// The AVX2 path packs f64 in `AVX2_F64_LANES` instead (`row_avx2`).
+/// Lanes per pack: one AVX-512 register of f64, half of one of f32 (a 256-bit register, the
+/// AVX2 path's f32 packs and the portable path's). The AVX2 path packs f64 in
+/// `AVX2_F64_LANES` instead (`row_avx2`), the AVX-512 path f32 in `AVX512_F32_LANES`.
 const LANES: usize = 8;
+
+/// Lanes per f32 pack on the AVX-512 path: one 512-bit register. Measured in one process
+/// against eight lanes (`benches/ab/ab.sh 7e90bc8`, Zen 4, seventeenth session, medians of
+/// block pairs, the same end state): the 200² f32 TRT box 1.21× and 1.23× as fast, the f32
+/// BGK box 1.15×, the paper-size coupled f32 run 1.10×. A Zen 4 executes a 512-bit operation
+/// as two 256-bit halves, so the gain is not arithmetic but half the instructions per node
+/// to decode, issue and retire (and half the per-pack work: flags, the force test, the
+/// addresses). Sixteen f64 lanes (two registers per population) ran the f64 TRT box 0.69×
+/// as fast, so f64 keeps `LANES`. On the AVX-512 Xeon of the earlier sessions sixteen f32
+/// lanes had been about 25 % slower than eight (sixth session, an older kernel,
+/// docs/performance.md); the issue's machine is the Zen 4.
+const AVX512_F32_LANES: usize = 16;
 
 /// Lanes per f64 pack on the AVX2 path: one 256-bit register. With 8 lanes each of the nine
 /// populations took two of the sixteen registers, and the row reloaded spilled vectors inside
@@ -682,19 +692,17 @@ impl KernelPath {
         }
     }
 
-    /// The path for packs of `T` under `collision` on this CPU: the widest, except f32 BGK,
-    /// which takes AVX2 on AVX-512 machines. Measured block-interleaved in one process
-    /// (`examples/path_ab.rs`, tenth session, docs/performance.md), AVX-512 against AVX2 in
-    /// time: f64 TRT 0.78 coupled / 0.75 bare; f32 TRT 0.93–0.96 / 0.87–0.93 (eight f32 lanes
-    /// in 256-bit registers, with VL's 32 of them); f32 BGK 1.03–1.07 / 1.04–1.09. (Before the
-    /// fused multiply-adds and without VL, f32 TRT had been 11–15 % slower on AVX-512.)
-    pub fn detect_for<T>(collision: CollisionKind) -> Self {
-        let p = Self::detect();
-        let narrow = LANES * std::mem::size_of::<T>() < 64;
-        if p == KernelPath::Avx512 && narrow && matches!(collision, CollisionKind::Bgk) && Self::Avx2.supported() {
-            return KernelPath::Avx2;
-        }
-        p
+    /// The path for packs of `T` under `collision` on this CPU: the widest, for every
+    /// precision and collision. Measured block-interleaved in one process
+    /// (`cargo run --release --example path_ab -- f32 60 avx512 avx2 bgk`, Zen 4, seventeenth
+    /// session), AVX-512 against AVX2 in time, coupled / bare: f32 BGK 0.81–0.83 / 0.75–0.77,
+    /// f32 TRT 0.81 / 0.80, f64 BGK 0.74 / 0.73. Until then f32 BGK took AVX2 on AVX-512
+    /// machines: with eight f32 lanes in 256-bit registers AVX-512 had measured 1.03–1.07 /
+    /// 1.04–1.09 on the Xeon (tenth session) and 0.92–1.12 / 0.92–0.96 on the Zen 4; the
+    /// sixteen lanes of `AVX512_F32_LANES` decided it. The arguments stay so that a choice
+    /// per precision and collision can come back without changing callers.
+    pub fn detect_for<T>(_collision: CollisionKind) -> Self {
+        Self::detect()
     }
 
     /// Name for provenance.
@@ -757,7 +765,12 @@ unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bo
     inp: &RowInputs<'_, T>,
     out: &mut [T],
 ) -> f64 {
-    update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out)
+    // Resolved at compile time: f32 in one 512-bit register per pack (`AVX512_F32_LANES`).
+    if std::mem::size_of::<T>() == 4 {
+        update_row::<T, C, FORCED, CONTRAST, AVX512_F32_LANES, false>(inp, out)
+    } else {
+        update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out)
+    }
 }
 
 /// Updates one row with the chosen path.
@@ -785,19 +798,15 @@ mod tests {
     use super::*;
 
     /// Dispatch never picks a path this CPU cannot run (`dispatch` calls the AVX row
-    /// functions unchecked), and f32 BGK is the only case kept off AVX-512.
+    /// functions unchecked), and every case takes the widest one.
     #[test]
     fn the_detected_paths_are_supported() {
         assert!(KernelPath::detect().supported());
         let trt = CollisionKind::Trt { magic: 0.1875 };
         for collision in [trt, CollisionKind::Bgk] {
             assert!(KernelPath::detect_for::<f64>(collision).supported());
-            assert!(KernelPath::detect_for::<f32>(collision).supported());
             assert_eq!(KernelPath::detect_for::<f64>(collision), KernelPath::detect());
-        }
-        assert_eq!(KernelPath::detect_for::<f32>(trt), KernelPath::detect());
-        if KernelPath::detect() == KernelPath::Avx512 {
-            assert_eq!(KernelPath::detect_for::<f32>(CollisionKind::Bgk), KernelPath::Avx2);
+            assert_eq!(KernelPath::detect_for::<f32>(collision), KernelPath::detect());
         }
     }
 }

@@ -67,9 +67,10 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
         f.force_mut().clear();
         // Forced rows are forced only in places (as near a membrane): some packs of them have
         // no force and take the force-free collision inside a forced row (x % 13 == 5 puts
-        // forced nodes in lanes other than the first).
+        // forced nodes in lanes other than the first; it skips columns 16 … 31, 80 … 95, …,
+        // so that packs of sixteen lanes have force-free ones too).
         for y in [4usize, 10, 11].map(|y| y % ny) {
-            for x in (0..nx).filter(|x| *x < 3 || (x / 8) % 3 == 1 || x % 13 == 5) {
+            for x in (0..nx).filter(|x| *x < 3 || (x / 8) % 3 == 1 || (x % 13 == 5 && (x / 16) % 4 != 1)) {
                 f.force_mut().add(x, y, 1e-5 * ((x + step) as f64).sin(), -1e-5);
             }
         }
@@ -81,11 +82,15 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
 
 fn check<T: Real + PartialEq>() {
     let channel = Boundary::Channel { lat_u_wall: 0.05 };
-    // In x — packs of eight lanes (f32, and f64 on AVX-512): a row of at least 16 columns
-    // has two edge packs (columns 0 … 7 and nx−8 … nx−1, their reads across the seam staged)
-    // and interior packs between them from column 8; 200: 23 interior packs on pack
-    // boundaries; 30: two, the last shifted left to overlap the first; 24: one; 17: one,
-    // overlapping both edge packs; 16: the edge packs alone; 10 and below: column by column.
+    // In x — packs of eight lanes (f64 on AVX-512, f32 on AVX2 and portable): a row of at
+    // least 16 columns has two edge packs (columns 0 … 7 and nx−8 … nx−1, their reads across
+    // the seam staged) and interior packs between them from column 8; 200: 23 interior packs
+    // on pack boundaries; 30: two, the last shifted left to overlap the first; 24: one; 17:
+    // one, overlapping both edge packs; 16: the edge packs alone; 10 and below: column by
+    // column. Sixteen lanes (f32 on AVX-512) likewise from 32 columns: 200: edge packs at 0
+    // and 184, ten interior packs from 16 and the last one shifted left to 168; 56: two, the
+    // second shifted to overlap the first; 48: one on pack boundaries; 40 and 33: one,
+    // overlapping both edge packs; 32: the edge packs alone; 30 and below: column by column.
     // The four f64 lanes of AVX2 take the seam pack of the two edge columns instead, then
     // interior packs from column 1 (column 4 computed twice), the last one shifted left to
     // end at column nx − 2 (overlapping the one before it at 200, 30 and 10); one pack at 6
@@ -98,7 +103,7 @@ fn check<T: Real + PartialEq>() {
     // grids only at nx ≥ 10: the narrow ones add no row handling the 23-row grids do not
     // test.
     let mut scenes = Vec::new();
-    for nx in [200usize, 30, 24, 17, 16, 10, 9, 8, 6, 5, 2] {
+    for nx in [200usize, 56, 48, 40, 33, 32, 30, 24, 17, 16, 10, 9, 8, 6, 5, 2] {
         for (ny, boundary) in [
             (23, channel),
             (23, Boundary::PeriodicBox),
