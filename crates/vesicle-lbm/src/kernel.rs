@@ -373,52 +373,68 @@ fn edge_pack<
     const LEFT: bool,
 >(
     c: &PackLoop<'_, T, L>,
-    out: &mut [T],
-    stage: &[[T; L]; Q],
+    stage: &[[T; L]; WRAPPED],
 ) {
     let inp = c.inp;
     let nx = inp.grid.nx;
     let x0 = if LEFT { 0 } else { nx - L };
-    let wraps: isize = if LEFT { 1 } else { -1 };
+    let wraps = if LEFT { 1 } else { -1 };
+    // From the row's pointers (`update_row` checked them: run q's column x is at
+    // src[q] + x, out's at dst[q] + x), not from the slices: sliced again here, the two edge
+    // packs made 36 bounds checks per row.
     let mut src = [std::ptr::null::<T>(); Q];
-    for q in 0..Q {
-        let dx = inp.links[q].dx as isize;
-        src[q] = if dx == wraps {
-            stage[q].as_ptr()
-        } else {
-            // Columns x0 − dx … x0 − dx + L − 1, inside the run (nx ≥ L + 1).
-            inp.runs[q][(x0 as isize - dx) as usize..][..L].as_ptr()
-        };
-    }
     let mut dst = [std::ptr::null_mut::<T>(); Q];
-    for (q, d) in dst.iter_mut().enumerate() {
-        *d = out[q * nx + x0..][..L].as_mut_ptr();
+    let mut j = 0;
+    for q in 0..Q {
+        src[q] = if inp.links[q].dx == wraps {
+            j += 1;
+            stage[j - 1].as_ptr()
+        } else {
+            // Columns x0 − dx … x0 − dx + L − 1 of the run: inside it, since dx ≠ wraps and
+            // nx ≥ 2L.
+            c.src[q].wrapping_add(x0)
+        };
+        dst[q] = c.dst[q].wrapping_add(x0);
     }
     // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at L
-    // values of run q of `out`, which no source overlaps; x0 + L ≤ nx.
+    // values of run q of `out` (x0 + L ≤ nx), which no source overlaps.
     unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
 }
 
+/// At most this many directions of a row pull across the x seam at either end: the three of
+/// D2Q9 with c_x = +1 (or −1). The edge packs stage these alone (`stage_edge`); a staged
+/// copy of all nine, zero-filled, was 18 vector stores per row of which 12 were never read.
+/// Measured together with `edge_pack` taking its pointers from the row's, in one process
+/// (`benches/ab/ab.sh 3152f92`, Zen 4, seventeenth session, medians of block pairs, the same
+/// end state): the 200² box 1.09× and 1.08× (f64 TRT), 1.08× (f32 TRT), 1.02× on AVX2 (f32);
+/// the paper-size f32 run 1.06×, the coupled f64 step at Λ = 8 1.04×.
+const WRAPPED: usize = 3;
+
 /// The `L` values that the directions with c_x = +1 (`LEFT`: columns −1 … L − 2 of the
 /// left edge pack) or −1 (columns nx − L + 1 … nx of the right one) pull across the seam, in
-/// row order with the wrapped one in place; the other directions' entries stay unused. Filled
+/// row order with the wrapped one in place, one entry per such direction in ascending q (the
+/// order `edge_pack` reads them in). Filled
 /// before the interior packs and read after them. Filled right before its edge pack, the
 /// AVX-512 f64 box ran 1.05× slower (f32 1.01×, AVX2 f32 1.03×; `benches/ab/ab.sh`, Zen 4,
 /// sixteenth session). Our reading: a pack load right after the scalar stores that built it
 /// cannot be forwarded from them and waits until they are written.
 #[inline(always)]
-fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>, stage: &mut [[T; L]; Q]) {
+fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>, stage: &mut [[T; L]; WRAPPED]) {
     let nx = inp.grid.nx;
-    let wraps: isize = if LEFT { 1 } else { -1 };
+    let wraps = if LEFT { 1 } else { -1 };
+    let mut j = 0;
     for q in 0..Q {
-        if inp.links[q].dx as isize == wraps {
+        if inp.links[q].dx == wraps {
             let run = inp.runs[q];
+            // Panics on a fourth direction with this c_x (none in D2Q9).
+            let st = &mut stage[j];
+            j += 1;
             if LEFT {
-                stage[q][0] = run[nx - 1];
-                stage[q][1..].copy_from_slice(&run[..L - 1]);
+                st[0] = run[nx - 1];
+                st[1..].copy_from_slice(&run[..L - 1]);
             } else {
-                stage[q][..L - 1].copy_from_slice(&run[nx - L + 1..nx]);
-                stage[q][L - 1] = run[0];
+                st[..L - 1].copy_from_slice(&run[nx - L + 1..nx]);
+                st[L - 1] = run[0];
             }
         }
     }
@@ -440,16 +456,16 @@ fn edges_and_interior<
     out: &mut [T],
 ) {
     if L >= EDGE_PACK_LANES {
-        let mut left = [[T::ZERO; L]; Q];
-        let mut right = [[T::ZERO; L]; Q];
+        let mut left = [[T::ZERO; L]; WRAPPED];
+        let mut right = [[T::ZERO; L]; WRAPPED];
         stage_edge::<T, L, true>(c.inp, &mut left);
         stage_edge::<T, L, false>(c.inp, &mut right);
         // A row of exactly 2L columns is the two edge packs alone.
         if c.inp.grid.nx > 2 * L {
             pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
         }
-        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, out, &left);
-        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, out, &right);
+        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, &left);
+        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, &right);
     } else {
         pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
         seam_pack::<T, C, FORCED, CONTRAST, L>(c, out);
