@@ -12,9 +12,10 @@
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
 //! - `update_row`: the interior columns in packs of 8 neighbouring nodes (4 for f64 on AVX2,
-//!   `AVX2_F64_LANES`; 16 for f32 on AVX-512, `AVX512_F32_LANES`; `simd::Pack`): load one pack per direction straight from its source
-//!   run, collide the pack (the same generic collision code, instantiated lane-wise), store
-//!   one pack per direction into the destination. On the AVX2 path TRT reads the runs through
+//!   `AVX2_F64_LANES`; 16 for f32 on AVX-512, `AVX512_F32_LANES`; `simd::Pack`): load one
+//!   pack per direction straight from its source run, collide the pack (the same generic
+//!   collision code, instantiated lane-wise), store one pack per direction into the
+//!   destination. On the AVX2 path TRT reads the runs through
 //!   `Streams` instead: each population is loaded again where the collision needs it a second
 //!   time, and each pair is stored as soon as it is relaxed, so that fewer packs stay live
 //!   across the division. Raw run pointers checked once per row keep bounds checks and slice
@@ -413,8 +414,8 @@ const WRAPPED: usize = 3;
 /// The `L` values that the directions with c_x = +1 (`LEFT`: columns −1 … L − 2 of the
 /// left edge pack) or −1 (columns nx − L + 1 … nx of the right one) pull across the seam, in
 /// row order with the wrapped one in place, one entry per such direction in ascending q (the
-/// order `edge_pack` reads them in). Filled
-/// before the interior packs and read after them. Filled right before its edge pack, the
+/// order `edge_pack` reads them in). Filled before the interior packs and read after them.
+/// Filled right before its edge pack, the
 /// AVX-512 f64 box ran 1.05× slower (f32 1.01×, AVX2 f32 1.03×; `benches/ab/ab.sh`, Zen 4,
 /// sixteenth session). Our reading: a pack load right after the scalar stores that built it
 /// cannot be forwarded from them and waits until they are written.

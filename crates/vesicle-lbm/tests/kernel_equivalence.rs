@@ -86,11 +86,12 @@ fn check<T: Real + PartialEq>() {
     // least 16 columns has two edge packs (columns 0 … 7 and nx−8 … nx−1, their reads across
     // the seam staged) and interior packs between them from column 8; 200: 23 interior packs
     // on pack boundaries; 30: two, the last shifted left to overlap the first; 24: one; 17:
-    // one, overlapping both edge packs; 16: the edge packs alone; 10 and below: column by
-    // column. Sixteen lanes (f32 on AVX-512) likewise from 32 columns: 200: edge packs at 0
-    // and 184, ten interior packs from 16 and the last one shifted left to 168; 56: two, the
-    // second shifted to overlap the first; 48: one on pack boundaries; 40 and 33: one,
-    // overlapping both edge packs; 32: the edge packs alone; 30 and below: column by column.
+    // one at column 1, overlapping the left edge pack; 16: the edge packs alone; 10 and
+    // below: column by column. Sixteen lanes (f32 on AVX-512) likewise from 32 columns: 200:
+    // edge packs at 0 and 184, interior packs at 16, 32, …, 160 and the last one shifted left
+    // to 168; 56: two, the second shifted to overlap the first; 48: one on pack boundaries;
+    // 40: one at column 8, overlapping both edge packs; 33: one at column 1, overlapping the
+    // left one; 32: the edge packs alone; 30 and below: column by column.
     // The four f64 lanes of AVX2 take the seam pack of the two edge columns instead, then
     // interior packs from column 1 (column 4 computed twice), the last one shifted left to
     // end at column nx − 2 (overlapping the one before it at 200, 30 and 10); one pack at 6
