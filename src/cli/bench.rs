@@ -401,7 +401,7 @@ pub struct KernelArgs {
     #[arg(long)]
     json: bool,
     /// Kernel path: reference, portable, avx2, avx512 (default: the widest this CPU runs,
-    /// `KernelPath::detect_for`).
+    /// `KernelPath::detect`).
     #[arg(long, value_parser = ["reference", "portable", "avx2", "avx512"])]
     simd: Option<String>,
 }

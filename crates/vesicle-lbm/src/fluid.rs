@@ -195,7 +195,7 @@ impl<T: Real> Fluid<T> {
             vel_memo: vec![(u64::MAX, 0.0, 0.0); grid.cells()],
             row_momentum: vec![0.0; ny],
             pool,
-            path: KernelPath::detect_for::<T>(cfg.collision),
+            path: KernelPath::detect(),
             steps: 0,
             prefill_misses: 0,
         };

@@ -37,7 +37,7 @@
 //! Fast paths (DESIGN.md §6) are compile-time variants: `FORCED = false` skips the Guo terms
 //! for rows without force, `CONTRAST = false` skips the flag read when τ is uniform.
 use crate::boundary::Link;
-use crate::collision::{Collide, CollisionKind, Populations, Rates};
+use crate::collision::{Collide, Populations, Rates};
 use crate::field::Grid;
 use crate::lattice::d2q9::{CX, Q};
 use crate::precision::Real;
@@ -676,7 +676,14 @@ pub enum KernelPath {
 }
 
 impl KernelPath {
-    /// The widest instruction set this CPU supports (see [`detect_for`](Self::detect_for)).
+    /// The widest instruction set this CPU supports: the path every precision and collision
+    /// takes. Measured block-interleaved in one process (`cargo run --release --example
+    /// path_ab -- f32 60 avx512 avx2 bgk`, Zen 4, seventeenth session), AVX-512 against AVX2
+    /// in time, coupled / bare: f32 BGK 0.81–0.83 / 0.75–0.77, f32 TRT 0.81 / 0.80, f64 BGK
+    /// 0.74 / 0.73. Until then f32 BGK took AVX2 on AVX-512 machines (`detect_for`, removed):
+    /// with eight f32 lanes in 256-bit registers AVX-512 had measured 1.03–1.07 / 1.04–1.09
+    /// on the Xeon (tenth session) and 0.92–1.12 / 0.92–0.96 on the Zen 4; the sixteen lanes
+    /// of `AVX512_F32_LANES` decided it.
     pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
@@ -707,19 +714,6 @@ impl KernelPath {
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
-    }
-
-    /// The path for packs of `T` under `collision` on this CPU: the widest, for every
-    /// precision and collision. Measured block-interleaved in one process
-    /// (`cargo run --release --example path_ab -- f32 60 avx512 avx2 bgk`, Zen 4, seventeenth
-    /// session), AVX-512 against AVX2 in time, coupled / bare: f32 BGK 0.81–0.83 / 0.75–0.77,
-    /// f32 TRT 0.81 / 0.80, f64 BGK 0.74 / 0.73. Until then f32 BGK took AVX2 on AVX-512
-    /// machines: with eight f32 lanes in 256-bit registers AVX-512 had measured 1.03–1.07 /
-    /// 1.04–1.09 on the Xeon (tenth session) and 0.92–1.12 / 0.92–0.96 on the Zen 4; the
-    /// sixteen lanes of `AVX512_F32_LANES` decided it. The arguments stay so that a choice
-    /// per precision and collision can come back without changing callers.
-    pub fn detect_for<T>(_collision: CollisionKind) -> Self {
-        Self::detect()
     }
 
     /// Name for provenance.
@@ -815,15 +809,9 @@ mod tests {
     use super::*;
 
     /// Dispatch never picks a path this CPU cannot run (`dispatch` calls the AVX row
-    /// functions unchecked), and every case takes the widest one.
+    /// functions unchecked).
     #[test]
-    fn the_detected_paths_are_supported() {
+    fn the_detected_path_is_supported() {
         assert!(KernelPath::detect().supported());
-        let trt = CollisionKind::Trt { magic: 0.1875 };
-        for collision in [trt, CollisionKind::Bgk] {
-            assert!(KernelPath::detect_for::<f64>(collision).supported());
-            assert_eq!(KernelPath::detect_for::<f64>(collision), KernelPath::detect());
-            assert_eq!(KernelPath::detect_for::<f32>(collision), KernelPath::detect());
-        }
     }
 }
