@@ -10,7 +10,7 @@ use crate::collision::trt::Trt;
 use crate::collision::{Collide, CollisionKind, Rates};
 use crate::field::{Grid, RowRing};
 use crate::forcing::ForceField;
-use crate::kernel::{dispatch, source_runs, KernelPath, RowInputs};
+use crate::kernel::{dispatch, source_runs, KernelPath, RowInputs, RowOut};
 use crate::lattice::d2q9::{CX, CY, Q, W};
 use crate::precision::Real;
 use rayon::prelude::*;
@@ -176,11 +176,11 @@ impl<T: Real> Fluid<T> {
         let grid = Grid { nx, ny };
         let links: Vec<[Link; Q]> = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
         let seam_runs = seam_runs(&links);
-        let ring = RowRing::new(&grid);
+        let ring = RowRing::new(&grid, std::mem::size_of::<T>());
         let mut fluid = Fluid {
             grid,
             cfg,
-            f: PopulationBuffer::zeros(ring.buffer_len(&grid)),
+            f: PopulationBuffer::zeros(ring.buffer_len()),
             f_next: PopulationBuffer::zeros(0),
             in_place: true,
             ring,
@@ -448,7 +448,7 @@ impl<T: Real> Fluid<T> {
         // interior columns, whose reads never wrap.
         let run = |q: usize| {
             let l = links[q];
-            let start = self.grid.idx_in_slot(l.src_q, lo, self.ring.slot(l.src_y)) as isize - l.dx as isize;
+            let start = self.ring.idx(&self.grid, l.src_q, lo, self.ring.slot(l.src_y)) as isize - l.dx as isize;
             (&self.f[start as usize..][..n], T::from_f64(l.add).to_f64())
         };
         let mut runs: [&[T]; Q] = [&[]; Q];
@@ -487,7 +487,9 @@ impl<T: Real> Fluid<T> {
     pub fn populations(&self) -> Vec<T> {
         let mut out = Vec::with_capacity(self.grid.populations_len());
         for y in 0..self.grid.ny {
-            out.extend_from_slice(self.row(y));
+            for q in 0..Q {
+                out.extend_from_slice(self.run(q, y));
+            }
         }
         out
     }
@@ -495,22 +497,31 @@ impl<T: Real> Fluid<T> {
     /// Replaces the populations (a checkpoint being restored), given in the canonical layout.
     /// Lengths must match.
     pub fn set_populations(&mut self, f: &[T], steps: u64) {
-        assert_eq!(f.len(), self.grid.populations_len());
+        let g = self.grid;
+        assert_eq!(f.len(), g.populations_len());
         self.ring.shift = 0;
-        self.f[..f.len()].copy_from_slice(f);
+        for y in 0..g.ny {
+            for q in 0..Q {
+                self.f[self.ring.run(&g, q, y)].copy_from_slice(&f[g.run(q, y)]);
+            }
+        }
         self.steps = steps;
     }
 
-    /// The 9 runs of row y, wherever its slot is.
-    fn row(&self, y: usize) -> &[T] {
-        let start = self.grid.idx_in_slot(0, 0, self.ring.slot(y));
-        &self.f[start..start + self.grid.row_len()]
+    /// The run of direction q in row y, wherever its slot is.
+    fn run(&self, q: usize, y: usize) -> &[T] {
+        &self.f[self.ring.run(&self.grid, q, self.ring.slot(y))]
+    }
+
+    /// Every row's runs.
+    fn runs(&self) -> impl Iterator<Item = &[T]> {
+        (0..self.grid.ny).flat_map(move |y| (0..Q).map(move |q| self.run(q, y)))
     }
 
     /// Index in `f` of population q at node (x, y).
     #[inline(always)]
     fn at(&self, q: usize, x: usize, y: usize) -> usize {
-        self.grid.idx_in_slot(q, x, self.ring.slot(y))
+        self.ring.idx(&self.grid, q, x, self.ring.slot(y))
     }
 
     /// Sets every node from `init` (equilibrium plus the Chapman–Enskog non-equilibrium part
@@ -612,33 +623,35 @@ impl<T: Real> Fluid<T> {
         }
         let g = ctx.grid;
         assert_eq!(bufs.f_next.len(), bufs.f.len(), "the second buffer is allocated with the setting that needs it");
-        if bufs.ring.shift != 0 {
+        let ring = *bufs.ring;
+        if ring.shift != 0 {
             // The first two-buffer step after one-buffer steps (a setting changed): rows back
-            // to the canonical slots, which the two-buffer sweep reads and writes. A rotation
-            // in place, no allocation.
-            bufs.f.rotate_left(bufs.ring.shift * g.row_len());
+            // to slots 0 … ny − 1, which the two-buffer sweep reads and writes. A rotation of
+            // each direction plane in place, no allocation.
+            for q in 0..Q {
+                let plane = ring.idx(&g, q, 0, 0);
+                bufs.f[plane..plane + ring.slots * g.nx].rotate_left(ring.shift * g.nx);
+            }
             bufs.ring.shift = 0;
         }
+        let ring = *bufs.ring;
         let src = &bufs.f[..];
-        let row = |y: usize, out: &mut [T]| -> f64 {
+        let dst = SlotWriter::new(bufs.f_next, ring, g);
+        let row = |y: usize| -> f64 {
             let mut inp = ctx.row_inputs(y, &src[..0]);
-            inp.runs = source_runs(g, src, &ctx.links[y]);
-            ctx.row::<C, CONTRAST>(y, &inp, out)
+            inp.runs = source_runs(&ring, g, src, &ctx.links[y]);
+            // SAFETY: each row takes its own slot's runs, once; nothing else touches f_next.
+            let mut out = unsafe { dst.runs(y) };
+            ctx.row::<C, CONTRAST>(y, &inp, &mut out)
         };
         match bufs.pool {
             None => {
-                for (y, (out, p)) in
-                    bufs.f_next.chunks_exact_mut(g.row_len()).zip(bufs.row_momentum.iter_mut()).enumerate()
-                {
-                    *p = row(y, out);
+                for (y, p) in bufs.row_momentum.iter_mut().enumerate() {
+                    *p = row(y);
                 }
             }
             Some(pool) => pool.install(|| {
-                bufs.f_next
-                    .par_chunks_exact_mut(g.row_len())
-                    .zip(bufs.row_momentum.par_iter_mut())
-                    .enumerate()
-                    .for_each(|(y, (out, p))| *p = row(y, out));
+                bufs.row_momentum.par_iter_mut().enumerate().for_each(|(y, p)| *p = row(y));
             }),
         }
         std::mem::swap(bufs.f, bufs.f_next);
@@ -751,7 +764,7 @@ impl<T: Real> Fluid<T> {
     pub fn total_mass(&self) -> f64 {
         // Rows in ascending y, as in the canonical layout: the same sum to the bit wherever
         // the rows are stored.
-        self.cells_f64() + (0..self.grid.ny).flat_map(|y| self.row(y).iter()).map(|v| v.to_f64()).sum::<f64>()
+        self.cells_f64() + self.runs().flat_map(|r| r.iter()).map(|v| v.to_f64()).sum::<f64>()
     }
 
     fn cells_f64(&self) -> f64 {
@@ -801,7 +814,7 @@ impl<T: Real> Fluid<T> {
 
     /// Whether every stored population is finite.
     pub fn all_finite(&self) -> bool {
-        (0..self.grid.ny).all(|y| self.row(y).iter().all(|v| v.is_finite()))
+        self.runs().all(|r| r.iter().all(|v| v.is_finite()))
     }
 }
 
@@ -897,6 +910,50 @@ unsafe fn prefill_cells_avx2<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64,
     prefill_cells(p, memo)
 }
 
+/// Hands out the destination runs of one slot of a population buffer: the 9 runs of a slot
+/// lie in 9 direction planes (`RowRing::idx`), so rows written from several threads are not
+/// disjoint chunks of the buffer, but disjoint sets of its runs.
+struct SlotWriter<'a, T> {
+    base: *mut T,
+    len: usize,
+    ring: RowRing,
+    grid: Grid,
+    /// The buffer stays borrowed mutably while the writer lives.
+    buf: std::marker::PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: a `SlotWriter` is a `&mut` to its buffer split by slot (`runs`' contract).
+unsafe impl<T: Send> Send for SlotWriter<'_, T> {}
+// SAFETY: as above; each slot's runs go to one holder at a time.
+unsafe impl<T: Send> Sync for SlotWriter<'_, T> {}
+
+impl<'a, T> SlotWriter<'a, T> {
+    fn new(buf: &'a mut [T], ring: RowRing, grid: Grid) -> Self {
+        assert!(buf.len() >= ring.buffer_len());
+        SlotWriter { base: buf.as_mut_ptr(), len: buf.len(), ring, grid, buf: std::marker::PhantomData }
+    }
+
+    /// The 9 runs of slot `slot`, direction q at [q].
+    ///
+    /// # Safety
+    /// While they live, no other `runs(slot)` of the same slot may be alive, and nothing else
+    /// may read or write those runs.
+    // `&self` handing out `&mut`: the point of the writer (rows on several threads), made
+    // sound by the contract above.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn runs(&self, slot: usize) -> [&mut [T]; Q] {
+        assert!(slot < self.ring.slots);
+        let mut out: [&mut [T]; Q] = Default::default();
+        for (q, o) in out.iter_mut().enumerate() {
+            let r = self.ring.run(&self.grid, q, slot);
+            assert!(r.end <= self.len);
+            // SAFETY: inside the buffer (asserted), and exclusive by the caller's contract.
+            *o = unsafe { std::slice::from_raw_parts_mut(self.base.add(r.start), self.grid.nx) };
+        }
+        out
+    }
+}
+
 /// What every row update of one sweep reads.
 struct SweepContext<'a, T: Real> {
     grid: Grid,
@@ -947,7 +1004,7 @@ impl<T: Real> SweepContext<'_, T> {
     /// `out` (its 9·nx populations), with the per-row fast paths; returns the row's wall
     /// momentum.
     #[inline(always)]
-    fn row<C: Collide, const CONTRAST: bool>(&self, y: usize, inp: &RowInputs<'_, T>, out: &mut [T]) -> f64 {
+    fn row<C: Collide, const CONTRAST: bool>(&self, y: usize, inp: &RowInputs<'_, T>, out: &mut RowOut<'_, T>) -> f64 {
         // Rows without a flag take the uniform-τ kernel: with no flag set the flagged one
         // selects the outside rates everywhere, so the bits are the same, but the hoisted
         // rates make it faster (the flagged kernel was 70 % of a one-vesicle step's time,
@@ -1006,20 +1063,23 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
     let f = &mut bufs.f[..];
     let first = &mut bufs.row_copies[..rl];
     if bufs.seam_runs.contains(&true) {
-        let s0 = g.idx_in_slot(0, 0, ring.slot(0));
         for q in (0..Q).filter(|&q| bufs.seam_runs[q]) {
-            first[q * nx..(q + 1) * nx].copy_from_slice(&f[s0 + q * nx..s0 + (q + 1) * nx]);
+            first[q * nx..(q + 1) * nx].copy_from_slice(&f[ring.run(&g, q, ring.slot(0))]);
         }
     }
     let first = &*first;
-    assert_eq!(f.len(), ring.buffer_len(&g));
+    assert_eq!(f.len(), ring.buffer_len());
     let base = f.as_mut_ptr();
+    let mut out: RowOut<'_, T> = Default::default();
     for y in 0..ny {
         let d = ring.slot_of_new(y);
-        // SAFETY: slot d is inside `f` (d < slots); the source runs below are other slots
-        // (asserted), so `out` aliases none of them. Raw pointers rather than `split_at_mut`
-        // and a branch per run: the row set-up was 3 % of a coupled f32 step.
-        let out = unsafe { std::slice::from_raw_parts_mut(base.add(g.idx_in_slot(0, 0, d)), rl) };
+        assert!(d < ring.slots);
+        for (q, o) in out.iter_mut().enumerate() {
+            // SAFETY: run q of slot d is inside `f` (d < slots); the source runs below are
+            // other slots (asserted), so `out` aliases none of them. Raw pointers rather than
+            // `split_at_mut` and a branch per run: the row set-up was 3 % of a coupled f32 step.
+            *o = unsafe { std::slice::from_raw_parts_mut(base.add(ring.idx(&g, q, 0, d)), nx) };
+        }
         let mut inp = ctx.row_inputs(y, &first[..0]);
         for (run, l) in inp.runs.iter_mut().zip(&ctx.links[y]) {
             *run = if l.src_y + RowRing::SPARE <= y {
@@ -1029,10 +1089,10 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
                 let s = ring.slot(l.src_y);
                 assert!(s != d && s < ring.slots, "a row still to be read is never overwritten");
                 // SAFETY: run src_q of slot s lies inside `f` and outside slot d.
-                unsafe { std::slice::from_raw_parts(base.add(g.idx_in_slot(l.src_q, 0, s)), nx) }
+                unsafe { std::slice::from_raw_parts(base.add(ring.idx(&g, l.src_q, 0, s)), nx) }
             };
         }
-        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, &inp, out);
+        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, &inp, &mut out);
     }
     bufs.ring.advance();
 }
@@ -1066,8 +1126,8 @@ mod tests {
     /// step, and each of them then steps.
     #[test]
     fn a_one_thread_fluid_holds_one_population_buffer() {
-        // 10 rows and the ring's 2 spare slots (`RowRing`).
-        let one = 9 * 20 * (10 + 2) * 8;
+        // 10 rows and the ring's 2 spare slots (`RowRing`), in planes padded by `plane_pad`.
+        let one = 9 * (20 * (10 + 2) + crate::field::plane_pad(20, 12, 8)) * 8;
         let mut f = channel(1);
         assert_eq!((f.population_bytes(), f.in_place()), (one, true));
         f.step();

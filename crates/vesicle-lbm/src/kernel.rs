@@ -38,7 +38,7 @@
 //! for rows without force, `CONTRAST = false` skips the flag read when τ is uniform.
 use crate::boundary::Link;
 use crate::collision::{Collide, Populations, Rates};
-use crate::field::Grid;
+use crate::field::{Grid, RowRing};
 use crate::lattice::d2q9::{CX, Q};
 use crate::precision::Real;
 use crate::simd::Pack;
@@ -81,12 +81,17 @@ fn node<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     }
 }
 
-/// The source runs of one row's links in a whole population buffer `src` (the two-buffer sweep).
+/// The destination runs of one row: direction q's `nx` post-collision values f*(t+1) at [q],
+/// apart from every source run.
+pub(crate) type RowOut<'a, T> = [&'a mut [T]; Q];
+
+/// The source runs of one row's links in a whole population buffer `src` whose row y is in
+/// slot y (the two-buffer sweep).
 #[inline(always)]
-pub(crate) fn source_runs<'a, T: Real>(grid: Grid, src: &'a [T], links: &[Link; Q]) -> [&'a [T]; Q] {
+pub(crate) fn source_runs<'a, T: Real>(ring: &RowRing, grid: Grid, src: &'a [T], links: &[Link; Q]) -> [&'a [T]; Q] {
     let mut r: [&'a [T]; Q] = [&src[..0]; Q];
     for (q, run) in r.iter_mut().enumerate() {
-        *run = &src[grid.run(links[q].src_q, links[q].src_y)];
+        *run = &src[ring.run(&grid, links[q].src_q, links[q].src_y)];
     }
     r
 }
@@ -98,9 +103,8 @@ fn update_column<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     runs: &[&[T]; Q],
     add: &[T; Q],
     x: usize,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) {
-    let nx = inp.grid.nx;
     let wall = inp.links.iter().any(|l| l.add != 0.0);
     // Plain loops rather than `array::from_fn` here and in the row set-up: whether LLVM
     // inlined the `from_fn` closures depended on unrelated code (codegen-unit partitioning),
@@ -114,14 +118,14 @@ fn update_column<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     let flag = if CONTRAST { inp.inside[x] } else { 0 };
     node::<T, C, FORCED, CONTRAST>(inp, &mut h, flag, fx, fy);
     for q in 0..Q {
-        out[q * nx + x] = h[q];
+        out[q][x] = h[q];
     }
 }
 
 /// The reference update of one row: node by node, every index wrapped.
 pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) -> f64 {
     let runs = &inp.runs;
     let add: [T; Q] = std::array::from_fn(|q| T::from_f64(inp.links[q].add));
@@ -209,7 +213,7 @@ pub(crate) fn update_row<
     const RELOAD: bool,
 >(
     inp: &RowInputs<'_, T>,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) -> f64 {
     let nx = inp.grid.nx;
     let links = inp.links;
@@ -248,16 +252,12 @@ pub(crate) fn update_row<
             assert!(runs[q].len() >= nx && links[q].dx.abs() <= 1);
             src[q] = runs[q].as_ptr().wrapping_offset(-(links[q].dx as isize));
         }
-        assert!(out.len() >= Q * nx && inp.fx.len() >= nx && inp.fy.len() >= nx && inp.inside.len() >= nx);
-        let dst: [*mut T; Q] = {
-            let base = out.as_mut_ptr();
-            // SAFETY: q·nx < out.len().
-            let mut d = [std::ptr::null_mut::<T>(); Q];
-            for (q, p) in d.iter_mut().enumerate() {
-                *p = unsafe { base.add(q * nx) };
-            }
-            d
-        };
+        assert!(inp.fx.len() >= nx && inp.fy.len() >= nx && inp.inside.len() >= nx);
+        let mut dst = [std::ptr::null_mut::<T>(); Q];
+        for q in 0..Q {
+            assert!(out[q].len() >= nx);
+            dst[q] = out[q].as_mut_ptr();
+        }
         let ctx =
             PackLoop { inp, src: &src, dst: &dst, addp: &addp, rin: &rin, rout: &rout, body, no_body, wall, last };
         // With `RELOAD` the row is unswitched on `wall`, so that each load of a population is
@@ -306,7 +306,7 @@ fn seam_window<U: Copy, const L: usize, const DX: isize>(run: &[U], nx: usize) -
 #[inline(always)]
 fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const L: usize>(
     c: &PackLoop<'_, T, L>,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) {
     let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = *c;
     let nx = inp.grid.nx;
@@ -340,7 +340,7 @@ fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, cons
     };
     collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
     for q in 0..Q {
-        let run = &mut out[q * nx..(q + 1) * nx];
+        let run = &mut out[q][..nx];
         run[nx - half..].copy_from_slice(&h[q].0[..half]);
         run[..half].copy_from_slice(&h[q].0[half..]);
     }
@@ -454,7 +454,7 @@ fn edges_and_interior<
     const RELOAD: bool,
 >(
     c: &PackLoop<'_, T, L>,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) {
     if L >= EDGE_PACK_LANES {
         let mut left = [[T::ZERO; L]; WRAPPED];
@@ -753,7 +753,7 @@ struct PageAligned([u8; 8]);
 #[target_feature(enable = "avx2,fma")]
 unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) -> f64 {
     let page = PageAligned([0; 8]);
     // Kept alive across the call so that the realigned frame is not optimised away.
@@ -774,7 +774,7 @@ unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool
 #[target_feature(enable = "avx512f,avx512vl,fma")]
 unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     inp: &RowInputs<'_, T>,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) -> f64 {
     // Resolved at compile time: f32 in one 512-bit register per pack (`AVX512_F32_LANES`).
     if std::mem::size_of::<T>() == 4 {
@@ -789,7 +789,7 @@ unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bo
 pub(crate) fn dispatch<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool>(
     path: KernelPath,
     inp: &RowInputs<'_, T>,
-    out: &mut [T],
+    out: &mut RowOut<'_, T>,
 ) -> f64 {
     match path {
         KernelPath::Reference => update_row_reference::<T, C, FORCED, CONTRAST>(inp, out),
