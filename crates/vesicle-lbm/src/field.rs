@@ -166,9 +166,9 @@ impl RowRing {
 /// apart, with no more than 3 of a row sweep's 18 streams at the same offset within 4 KiB.
 ///
 /// Why: an L1 set is picked by the address bits 6 … 11 (8 ways), and a load is checked against
-/// the older stores on those bits (4K aliasing). With planes a multiple of 4 KiB apart (nx = 256
-/// or 512 with 4 or 2 spare rows' worth of slots…), every stream of a row sweep falls on the
-/// same sets: in one process the 256 × 156 f64 box ran 1.68× and the 1000² f64 box 1.17×
+/// the older stores on those bits (4K aliasing). With planes a multiple of 4 KiB apart (slots·nx
+/// a multiple of 512 f64 values, as for nx = 256 and ny = 156), every stream of a row sweep falls
+/// on the same sets: in one process the 256 × 156 f64 box ran 1.68× and the 1000² f64 box 1.17×
 /// faster with the pad than without, the 200² f64 box 1.06× (its planes 384 bytes short of a
 /// multiple of 4 KiB); the 200² f32 box, whose planes are 1856 bytes off already, takes no
 /// pad (with one of 1 KiB it ran 0.98×; eighteenth session, docs/performance.md). The sweep

@@ -1001,7 +1001,7 @@ impl<T: Real> SweepContext<'_, T> {
     }
 
     /// Row y through the kernel, from `inp` (`row_inputs` with the source runs filled in) into
-    /// `out` (its 9·nx populations), with the per-row fast paths; returns the row's wall
+    /// `out` (its 9 destination runs), with the per-row fast paths; returns the row's wall
     /// momentum.
     #[inline(always)]
     fn row<C: Collide, const CONTRAST: bool>(&self, y: usize, inp: &RowInputs<'_, T>, out: &mut RowOut<'_, T>) -> f64 {

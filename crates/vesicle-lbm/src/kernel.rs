@@ -4,7 +4,8 @@
 //! row y the kernel gathers the pre-collision populations f(t+1) along the links of
 //! `crate::boundary` (streaming, periodic x, halfway bounce-back with Ladd's term), collides
 //! them (BGK or TRT, Guo forcing, τ from the inside/outside flag) and writes f*(t+1) into the
-//! row's chunk `out`. The caller hands it the source runs: either the whole other buffer (the
+//! row's destination runs `out` (`RowOut`, one per direction: the buffer keeps each direction
+//! in its own plane, `field::RowRing`). The caller hands it the source runs: either the other buffer (the
 //! two-buffer sweep, whose rows are independent, so they can be split across threads without
 //! changing a single bit of the result) or saved copies of the neighbouring rows (the
 //! one-buffer sweep of `fluid::sweep_in_place`, one thread).
