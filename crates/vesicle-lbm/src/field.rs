@@ -9,9 +9,10 @@
 //!   runs of consecutive rows are then contiguous, so that each of the 18 runs a row sweep
 //!   reads and writes continues where the previous row's ended: the hardware prefetcher
 //!   follows 18 streams through the whole sweep instead of starting 18 new ones of `nx`
-//!   values per row. Measured in one process against the canonical layout (`benches/ab/ab.sh`,
-//!   Zen 4, eighteenth session, docs/performance.md): the 200² f64 TRT box 1.07× with planes
-//!   slots·nx apart, and about 1.06× more with the padded planes.
+//!   values per row. Measured in one process against the canonical layout (`benches/ab/ab.sh
+//!   0b479bf`, Zen 4, eighteenth session, docs/performance.md), with the padded planes: the 200²
+//!   f64 TRT box 1.06×, f32 1.03×, the 300² f64 box 1.11×, the coupled f64 step at Λ = 8 1.08×,
+//!   the paper-size f32 run 1.04×; the 1000² f64 box, which streams from DRAM, 0.97×.
 //!
 //! Either way the inner loop over x reads and writes unit-stride runs for every direction
 //! (vectorisable). Scalar fields (flags, forces, velocities) are `cell(x, y) = y·nx + x`.

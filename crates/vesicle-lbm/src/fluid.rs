@@ -623,7 +623,7 @@ impl<T: Real> Fluid<T> {
         }
         let g = ctx.grid;
         assert_eq!(bufs.f_next.len(), bufs.f.len(), "the second buffer is allocated with the setting that needs it");
-        let ring = *bufs.ring;
+        let mut ring = *bufs.ring;
         if ring.shift != 0 {
             // The first two-buffer step after one-buffer steps (a setting changed): rows back
             // to slots 0 … ny − 1, which the two-buffer sweep reads and writes. A rotation of
@@ -632,9 +632,9 @@ impl<T: Real> Fluid<T> {
                 let plane = ring.idx(&g, q, 0, 0);
                 bufs.f[plane..plane + ring.slots * g.nx].rotate_left(ring.shift * g.nx);
             }
-            bufs.ring.shift = 0;
+            ring.shift = 0;
+            *bufs.ring = ring;
         }
-        let ring = *bufs.ring;
         let src = &bufs.f[..];
         let dst = SlotWriter::new(bufs.f_next, ring, g);
         let row = |y: usize| -> f64 {

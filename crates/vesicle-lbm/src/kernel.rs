@@ -5,10 +5,10 @@
 //! `crate::boundary` (streaming, periodic x, halfway bounce-back with Ladd's term), collides
 //! them (BGK or TRT, Guo forcing, τ from the inside/outside flag) and writes f*(t+1) into the
 //! row's destination runs `out` (`RowOut`, one per direction: the buffer keeps each direction
-//! in its own plane, `field::RowRing`). The caller hands it the source runs: either the other buffer (the
-//! two-buffer sweep, whose rows are independent, so they can be split across threads without
-//! changing a single bit of the result) or saved copies of the neighbouring rows (the
-//! one-buffer sweep of `fluid::sweep_in_place`, one thread).
+//! in its own plane, `field::RowRing`). The caller hands it the source runs: either from the
+//! other buffer (the two-buffer sweep, whose rows are independent, so they can be split
+//! across threads without changing a single bit of the result) or from the same buffer's
+//! other row slots (the one-buffer sweep of `fluid::sweep_in_place`, one thread).
 //!
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
