@@ -181,19 +181,20 @@ pub fn plane_pad(nx: usize, slots: usize, value_bytes: usize) -> usize {
     let per_line = (LINE / value_bytes).max(1);
     let good = |pad: usize, spread: bool| {
         let plane = (slots * nx + pad) * value_bytes;
-        let off = plane % PAGE;
-        if !(512..=PAGE - 512).contains(&off) {
+        if !(512..=PAGE - 512).contains(&(plane % PAGE)) {
             return false;
         }
         if !spread {
             return true;
         }
+        // Byte offsets from the destination slot's start in plane 0.
+        let (plane, row, value) = (plane as i64, (nx * value_bytes) as i64, value_bytes as i64);
         let mut lines = [0u8; PAGE / LINE];
         for q in 0..Q {
-            let src = (q * plane + (2 - CY[q] as isize) as usize * nx * value_bytes) as isize
-                - CX[q] as isize * value_bytes as isize;
-            for a in [src, (q * plane) as isize] {
-                lines[(a.rem_euclid(PAGE as isize) as usize) / LINE] += 1;
+            let dst = q as i64 * plane;
+            let src = dst + (2 - CY[q] as i64) * row - CX[q] as i64 * value;
+            for a in [src, dst] {
+                lines[a.rem_euclid(PAGE as i64) as usize / LINE] += 1;
             }
         }
         lines.iter().all(|&n| n <= 3)

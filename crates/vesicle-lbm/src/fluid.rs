@@ -915,7 +915,6 @@ unsafe fn prefill_cells_avx2<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64,
 /// disjoint chunks of the buffer, but disjoint sets of its runs.
 struct SlotWriter<'a, T> {
     base: *mut T,
-    len: usize,
     ring: RowRing,
     grid: Grid,
     /// The buffer stays borrowed mutably while the writer lives.
@@ -930,7 +929,7 @@ unsafe impl<T: Send> Sync for SlotWriter<'_, T> {}
 impl<'a, T> SlotWriter<'a, T> {
     fn new(buf: &'a mut [T], ring: RowRing, grid: Grid) -> Self {
         assert!(buf.len() >= ring.buffer_len());
-        SlotWriter { base: buf.as_mut_ptr(), len: buf.len(), ring, grid, buf: std::marker::PhantomData }
+        SlotWriter { base: buf.as_mut_ptr(), ring, grid, buf: std::marker::PhantomData }
     }
 
     /// The 9 runs of slot `slot`, direction q at [q].
@@ -946,8 +945,8 @@ impl<'a, T> SlotWriter<'a, T> {
         let mut out: [&mut [T]; Q] = Default::default();
         for (q, o) in out.iter_mut().enumerate() {
             let r = self.ring.run(&self.grid, q, slot);
-            assert!(r.end <= self.len);
-            // SAFETY: inside the buffer (asserted), and exclusive by the caller's contract.
+            // SAFETY: inside the buffer: with slot < slots the run ends within plane q, and the
+            // buffer holds all Q planes (asserted in `new`); exclusive by the caller's contract.
             *o = unsafe { std::slice::from_raw_parts_mut(self.base.add(r.start), self.grid.nx) };
         }
         out

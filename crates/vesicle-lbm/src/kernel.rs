@@ -416,10 +416,10 @@ const WRAPPED: usize = 3;
 /// left edge pack) or −1 (columns nx − L + 1 … nx of the right one) pull across the seam, in
 /// row order with the wrapped one in place, one entry per such direction in ascending q (the
 /// order `edge_pack` reads them in). Filled before the interior packs and read after them.
-/// Filled right before its edge pack, the
-/// AVX-512 f64 box ran 1.05× slower (f32 1.01×, AVX2 f32 1.03×; `benches/ab/ab.sh`, Zen 4,
-/// sixteenth session). Our reading: a pack load right after the scalar stores that built it
-/// cannot be forwarded from them and waits until they are written.
+/// Filled right before its edge pack, the AVX-512 f64 box ran 1.05× slower (f32 1.01×, AVX2
+/// f32 1.03×; `benches/ab/ab.sh`, Zen 4, sixteenth session). Our reading: a pack load right
+/// after the scalar stores that built it cannot be forwarded from them and waits until they
+/// are written.
 #[inline(always)]
 fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>, stage: &mut [[T; L]; WRAPPED]) {
     let nx = inp.grid.nx;
