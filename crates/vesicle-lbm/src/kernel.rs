@@ -555,12 +555,12 @@ unsafe fn one_pack<
         // `from_fn` closure that built this mask was not inlined (8 % of the coupled
         // step in a profile) and lost the caller's target features.
         let flags: [u8; L] = unsafe { inp.inside.as_ptr().add(x0).cast::<[u8; L]>().read_unaligned() };
-        if flags.iter().all(|f| *f == 0) {
-            // Most packs lie wholly outside every vesicle: no blend.
-            *rout
-        } else {
-            Pack::select_rates(&flags, rin, rout)
-        }
+        // The blend on every pack of a flagged row, even where all its flags are clear (it
+        // then selects the outside rates, the same bits): a branch on the flags, taken on
+        // the packs wholly outside every vesicle, flipped a few times in each row across the
+        // vesicle, and the coupled f64 step at Λ = 8 ran 1.011× faster without it (in one
+        // process, nineteenth session; docs/performance.md).
+        Pack::select_rates(&flags, rin, rout)
     } else {
         *rout
     };
