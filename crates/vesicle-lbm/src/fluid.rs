@@ -381,9 +381,11 @@ impl<T: Real> Fluid<T> {
             let y = (y0 + j).rem_euclid(ny) as usize;
             // At most two runs: up to the seam and after it.
             let first = width.min(nx - c0);
-            self.prefill_run(y, c0 as usize, first as usize);
-            if first < width {
-                self.prefill_run(y, 0, (width - first) as usize);
+            let (c0, first) = (c0 as usize, first as usize);
+            if first < width as usize {
+                self.prefill_spans(y, &[(0, width as usize - first), (c0, c0 + first)]);
+            } else {
+                self.prefill_spans(y, &[(c0, c0 + first)]);
             }
         }
     }
@@ -400,65 +402,89 @@ impl<T: Real> Fluid<T> {
                 continue;
             }
             // The runs of one row are few (two or three): gathered first, so that the force
-            // field is not borrowed while the memo is written.
-            let mut runs = [(0usize, 0usize); 8];
+            // field is not borrowed while the memo is written. As spans [a, b).
+            let mut spans = [(0usize, 0usize); 8];
             let mut count = 0;
             let mut overflow = false;
             self.force.written_runs(y, |a, len| {
-                if count > 0 && a <= runs[count - 1].0 + runs[count - 1].1 + crate::forcing::BLOCK {
-                    // One unwritten block between two runs: computing its eight nodes costs
-                    // less than setting up another run (cachegrind, eleventh session).
-                    runs[count - 1].1 = a + len - runs[count - 1].0;
-                } else if count < runs.len() {
-                    runs[count] = (a, len);
+                if count > 0 && a <= spans[count - 1].1 + crate::forcing::BLOCK {
+                    // One unwritten block between two runs: computing its nodes costs less
+                    // than another run (cachegrind, eleventh session).
+                    spans[count - 1].1 = a + len;
+                } else if count < spans.len() {
+                    spans[count] = (a, a + len);
                     count += 1;
                 } else {
                     overflow = true;
                 }
             });
-            for &(a, len) in &runs[..count] {
-                self.prefill_run(y, a, len);
-            }
             if overflow {
-                // A crowded row: more runs than the array holds; the rest in one pass from the
-                // end of the last gathered run (a few nodes more than needed, the same values).
-                let a = runs[count - 1].0 + runs[count - 1].1;
-                self.prefill_run(y, a, self.grid.nx - a);
+                // A crowded row: more runs than the array holds; the last span then reaches
+                // the end of the row (a few nodes more than needed, the same values).
+                spans[count - 1].1 = self.grid.nx;
             }
+            self.prefill_spans(y, &spans[..count]);
         }
     }
 
-    /// `prefill_velocity` over columns a..a+len of row y (within 0..nx).
-    fn prefill_run(&mut self, y: usize, a: usize, len: usize) {
+    /// `prefill_velocity` over the column spans [a, b) of row y (ascending, disjoint, within
+    /// 0..nx). The row's source runs are set up once, and each span is computed in whole
+    /// chunks of `PREFILL_CHUNK` nodes, widened within the interior columns where it is
+    /// shorter than a chunk and overlapping its last chunk with the one before: a node
+    /// computed twice, or one outside the span, gets the value `velocity_memo` would give
+    /// it, and no chunk falls to a scalar remainder loop. Set up run by run, with the
+    /// remainder node by node, the prefill of about 50 runs of 15 nodes per step took as long
+    /// as 3 500 nodes in whole rows (nineteenth session, docs/performance.md).
+    fn prefill_spans(&mut self, y: usize, spans: &[(usize, usize)]) {
         let nx = self.grid.nx;
-        let b = a + len;
         // Edge columns wrap their reads: the scalar path.
-        for x in [a, b - 1] {
-            if x == 0 || x == nx - 1 {
-                self.velocity_memo(x, y);
+        for &(a, b) in spans {
+            if a == 0 {
+                self.velocity_memo(0, y);
+            }
+            if b == nx {
+                self.velocity_memo(nx - 1, y);
             }
         }
-        let (lo, hi) = (a.max(1), b.min(nx - 1));
-        if hi <= lo {
+        if nx < PREFILL_CHUNK + 2 {
+            // Fewer interior columns than a chunk: node by node.
+            for &(a, b) in spans {
+                for x in a.max(1)..b.min(nx - 1) {
+                    self.velocity_memo(x, y);
+                }
+            }
             return;
         }
-        let n = hi - lo;
+        // Chunk starts (first, last), as interior indices i = x − 1: chunks at first,
+        // first + CHUNK, … and last, which ends at the span's end.
+        let mut chunks = [(0usize, 0usize); 8];
+        assert!(spans.len() <= chunks.len(), "at most eight spans per row");
+        let mut count = 0;
+        for &(a, b) in spans {
+            let (lo, hi) = (a.max(1), b.min(nx - 1));
+            if hi <= lo {
+                continue;
+            }
+            let first = lo.min(nx - 1 - PREFILL_CHUNK);
+            let last = hi.saturating_sub(PREFILL_CHUNK).max(first);
+            chunks[count] = (first - 1, last - 1);
+            count += 1;
+        }
         let links = &self.links[y];
-        // Direction q of node x reads column x − dx of run (src_y, src_q): contiguous for the
-        // interior columns, whose reads never wrap.
-        let run = |q: usize| {
-            let l = links[q];
-            let start = self.ring.idx(&self.grid, l.src_q, lo, self.ring.slot(l.src_y)) as isize - l.dx as isize;
-            (&self.f[start as usize..][..n], T::from_f64(l.add).to_f64())
-        };
-        let mut runs: [&[T]; Q] = [&[]; Q];
+        let n = nx - 2;
+        let mut src: [&[T]; Q] = [&[]; Q];
         let mut adds = [0.0; Q];
         for q in 0..Q {
-            (runs[q], adds[q]) = run(q);
+            // Direction q of node x reads column x − dx of run (src_y, src_q): contiguous for
+            // the interior columns, whose reads never wrap. Index i is column 1 + i.
+            let l = links[q];
+            let start = self.ring.idx(&self.grid, l.src_q, 1, self.ring.slot(l.src_y)) as isize - l.dx as isize;
+            src[q] = &self.f[start as usize..][..n];
+            adds[q] = T::from_f64(l.add).to_f64();
         }
-        let c = self.grid.cell(lo, y);
-        let cells = PrefillCells {
-            runs,
+        let c = self.grid.cell(1, y);
+        let row = PrefillRow {
+            src,
             adds,
             fx: &self.force.fx[c..c + n],
             fy: &self.force.fy[c..c + n],
@@ -466,19 +492,20 @@ impl<T: Real> Fluid<T> {
             stamp: self.steps,
         };
         let memo = &mut self.vel_memo[c..c + n];
+        let chunks = &chunks[..count];
         match self.path {
             // AVX-512 for f64 only: in one process (tenth session) it made the coupled f64 step
             // 1.5–2 % faster than AVX2, but a coupled f32 step 1–7 % slower (the sixth session
             // had found 6–10 % for f32, though it ran fewer instructions; docs/performance.md).
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
-            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { prefill_cells_avx512(&cells, memo) },
+            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { prefill_row_avx512(&row, chunks, memo) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: AVX2 is checked here (a cached flag).
             KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
-                prefill_cells_avx2(&cells, memo)
+                prefill_row_avx2(&row, chunks, memo)
             },
-            _ => prefill_cells(&cells, memo),
+            _ => prefill_row(&row, chunks, memo),
         }
     }
 
@@ -835,10 +862,14 @@ fn pre_collision_state(n: &NodeInit, tau: f64) -> [f64; Q] {
     })
 }
 
-/// One contiguous run of a row for `Fluid::prefill_velocity`: the nine source runs of its
-/// pre-collision populations (`adds`: the wall terms), its force and the stamp to write.
-struct PrefillCells<'a, T> {
-    runs: [&'a [T]; Q],
+/// Nodes per chunk of the velocity prefill: one AVX-512 vector of f64 (two of AVX2).
+const PREFILL_CHUNK: usize = 8;
+
+/// The interior columns 1 … nx − 2 of one row for `Fluid::prefill_spans`, index i for column
+/// 1 + i: the nine source runs of their pre-collision populations (`adds`: the wall terms),
+/// their force and the stamp to write.
+struct PrefillRow<'a, T> {
+    src: [&'a [T]; Q],
     adds: [f64; Q],
     fx: &'a [T],
     fy: &'a [T],
@@ -846,68 +877,73 @@ struct PrefillCells<'a, T> {
     stamp: u64,
 }
 
-/// The memo entries of the run: `pre_collision`, `moments`, `total_force` and `macroscopic`
-/// written out, the same operations in the same order as `Fluid::velocity_memo`, so the same
-/// bits. Compiled for AVX2 and, for f64, AVX-512 too (below): in the baseline instruction set
-/// it ran two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
+/// The memo entries of the chunks (first, last) of a row: `pre_collision`, `moments`,
+/// `total_force` and `macroscopic` written out, the same operations in the same order as
+/// `Fluid::velocity_memo`, so the same bits. Compiled for AVX2 and, for f64, AVX-512 too
+/// (below): in the baseline instruction set it ran two lanes wide, and it was 4 % of a coupled
+/// f32 step (docs/performance.md).
 #[inline(always)]
-fn prefill_cells<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
+fn prefill_row<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
     // Rows away from the walls skip the nine additions of zero, as `Fluid::pre_collision`
     // does: with run-time wall terms the loop kept nine broadcast vectors on the stack and
     // added each once per vector (its hottest instructions in a profile, fourteenth session).
-    // Its share alone was not resolved: the block-alternating measurement of it was biased
-    // (docs/performance.md).
     // A row next to a moving wall has some add ≠ 0: only then are the adds added.
     if p.adds.iter().any(|a| *a != 0.0) {
-        prefill_cells_with::<T, true>(p, memo)
+        prefill_row_with::<T, true>(p, chunks, memo)
     } else {
-        prefill_cells_with::<T, false>(p, memo)
+        prefill_row_with::<T, false>(p, chunks, memo)
     }
 }
 
 #[inline(always)]
-fn prefill_cells_with<T: Real, const WALL: bool>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
-    let n = memo.len();
-    let [r0, r1, r2, r3, r4, r5, r6, r7, r8] = p.runs;
-    let (r0, r1, r2, r3, r4, r5, r6, r7, r8) =
-        (&r0[..n], &r1[..n], &r2[..n], &r3[..n], &r4[..n], &r5[..n], &r6[..n], &r7[..n], &r8[..n]);
-    let [a0, a1, a2, a3, a4, a5, a6, a7, a8] = p.adds;
-    let (fx, fy) = (&p.fx[..n], &p.fy[..n]);
+fn prefill_row_with<T: Real, const WALL: bool>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
+    for &(first, last) in chunks {
+        let mut i = first;
+        loop {
+            let i0 = i.min(last);
+            let out: &mut [(u64, f64, f64); PREFILL_CHUNK] = (&mut memo[i0..i0 + PREFILL_CHUNK]).try_into().expect("a chunk");
+            prefill_chunk::<T, WALL>(p, i0, out);
+            if i0 == last {
+                break;
+            }
+            i += PREFILL_CHUNK;
+        }
+    }
+}
+
+/// The `PREFILL_CHUNK` nodes from interior index i (a loop the compiler vectorises whole).
+#[inline(always)]
+fn prefill_chunk<T: Real, const WALL: bool>(p: &PrefillRow<'_, T>, i: usize, memo: &mut [(u64, f64, f64); PREFILL_CHUNK]) {
+    const C: usize = PREFILL_CHUNK;
+    let mut h = [[0.0f64; C]; Q];
+    for q in 0..Q {
+        let s: &[T; C] = p.src[q][i..i + C].try_into().expect("a chunk");
+        for k in 0..C {
+            h[q][k] = if WALL { s[k].to_f64() + p.adds[q] } else { s[k].to_f64() };
+        }
+    }
+    let fx: &[T; C] = p.fx[i..i + C].try_into().expect("a chunk");
+    let fy: &[T; C] = p.fy[i..i + C].try_into().expect("a chunk");
     let [bx, by] = p.body;
-    for i in 0..n {
-        let h = [
-            r0[i].to_f64(),
-            r1[i].to_f64(),
-            r2[i].to_f64(),
-            r3[i].to_f64(),
-            r4[i].to_f64(),
-            r5[i].to_f64(),
-            r6[i].to_f64(),
-            r7[i].to_f64(),
-            r8[i].to_f64(),
-        ];
-        let h = if WALL {
-            [h[0] + a0, h[1] + a1, h[2] + a2, h[3] + a3, h[4] + a4, h[5] + a5, h[6] + a6, h[7] + a7, h[8] + a8]
-        } else {
-            h
-        };
-        let (drho, jx, jy) = moments(&h);
-        let (fxi, fyi) = (fx[i].to_f64() + bx, fy[i].to_f64() + by);
+    for k in 0..C {
+        let hk = [h[0][k], h[1][k], h[2][k], h[3][k], h[4][k], h[5][k], h[6][k], h[7][k], h[8][k]];
+        let (drho, jx, jy) = moments(&hk);
+        let (fxi, fyi) = (fx[k].to_f64() + bx, fy[k].to_f64() + by);
         let rho = 1.0 + drho;
-        memo[i] = (p.stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
+        memo[k] = (p.stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl")]
-unsafe fn prefill_cells_avx512<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
-    prefill_cells(p, memo)
+unsafe fn prefill_row_avx512<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
+    prefill_row(p, chunks, memo)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn prefill_cells_avx2<T: Real>(p: &PrefillCells<'_, T>, memo: &mut [(u64, f64, f64)]) {
-    prefill_cells(p, memo)
+unsafe fn prefill_row_avx2<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
+    prefill_row(p, chunks, memo)
 }
 
 /// Hands out the destination runs of one slot of a population buffer: the 9 runs of a slot
