@@ -10,7 +10,7 @@
 //! It is the discrete analogue of the Kaoui et al. (PRE 77, 021903 (2008)) force density
 //! f = [κ(c_ss + c³/2) − cζ] n + ζ_s t, conserves momentum and angular momentum to round-off,
 //! and converges at O(ds²). F is the force the membrane exerts on the fluid.
-use super::{next, prev, Mechanics, Membrane};
+use super::{angle, Mechanics, Membrane};
 
 /// Per-segment and per-node scratch of the force pass (allocated once per membrane).
 #[derive(Debug, Clone, Default)]
@@ -18,11 +18,13 @@ pub(crate) struct Scratch {
     len: Vec<f64>,
     tan: Vec<[f64; 2]>,
     curv: Vec<f64>,
+    /// Segment resultants R_j.
+    res: Vec<[f64; 2]>,
 }
 
 impl Scratch {
     pub(crate) fn new(n: usize) -> Self {
-        Scratch { len: vec![0.0; n], tan: vec![[0.0; 2]; n], curv: vec![0.0; n] }
+        Scratch { len: vec![0.0; n], tan: vec![[0.0; 2]; n], curv: vec![0.0; n], res: vec![[0.0; 2]; n] }
     }
     pub(crate) fn len(&self) -> usize {
         self.len.len()
@@ -33,40 +35,28 @@ impl Membrane {
     /// Sets `force` to the internal forces −∇E_h (overwrites).
     pub fn internal_forces(&mut self, m: &Mechanics) {
         let n = self.pos.len();
-        let s = &mut self.scratch;
-        for j in 0..n {
-            let (a, b) = (self.pos[j], self.pos[next(j, n)]);
-            let e = [b[0] - a[0], b[1] - a[1]];
-            let l = (e[0] * e[0] + e[1] * e[1]).sqrt();
-            s.len[j] = l;
-            s.tan[j] = [e[0] / l, e[1] / l];
-        }
-        for k in 0..n {
-            let km = prev(k, n);
-            let (tp, tk) = (s.tan[km], s.tan[k]);
-            let theta = (tp[0] * tk[1] - tp[1] * tk[0]).atan2(tp[0] * tk[0] + tp[1] * tk[1]);
-            s.curv[k] = theta / (0.5 * (s.len[km] + s.len[k]));
+        if n == 0 {
+            return;
         }
         let area_term = -m.kappa_a * (super::shape::polygon_area(&self.pos) - self.area0);
-        // Segment resultant R_j = M_j n̂_j + S_j t̂_j; F_k = R_k − R_{k−1} + area term.
-        let resultant = |j: usize| -> [f64; 2] {
-            let jp = next(j, n);
-            let (l, t) = (s.len[j], s.tan[j]);
-            let (cj, cn) = (s.curv[j], s.curv[jp]);
-            let mm = m.kappa * (cn - cj) / l;
-            let ss = m.kappa_p * (l - self.rest_len[j]) - 0.25 * m.kappa * (cj * cj + cn * cn);
-            // n̂ = (t_y, −t_x)
-            [mm * t[1] + ss * t[0], -mm * t[0] + ss * t[1]]
+        let s = &mut self.scratch;
+        let work = ForcePass {
+            m,
+            area_term,
+            pos: &self.pos[..n],
+            rest: &self.rest_len[..n],
+            force: &mut self.force[..n],
+            len: &mut s.len[..n],
+            tan: &mut s.tan[..n],
+            curv: &mut s.curv[..n],
+            res: &mut s.res[..n],
         };
-        let mut before = resultant(n - 1);
-        for k in 0..n {
-            let cur = resultant(k);
-            let (xp, xm) = (self.pos[next(k, n)], self.pos[prev(k, n)]);
-            // ∂A/∂X_k = ½ R_cw(X_{k+1} − X_{k−1}), R_cw(x, y) = (y, −x)
-            let da = [0.5 * (xp[1] - xm[1]), -0.5 * (xp[0] - xm[0])];
-            self.force[k] = [cur[0] - before[0] + area_term * da[0], cur[1] - before[1] + area_term * da[1]];
-            before = cur;
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 was just detected.
+            return unsafe { work.run_avx2() };
         }
+        work.run()
     }
 
     /// The discrete energy E_h whose negative gradient `internal_forces` computes.
@@ -81,7 +71,7 @@ impl Membrane {
         let mut e_spring = 0.0;
         for k in 0..n {
             let (ep, ek) = (seg((k + n - 1) % n), seg(k));
-            let theta = (ep[0] * ek[1] - ep[1] * ek[0]).atan2(ep[0] * ek[0] + ep[1] * ek[1]);
+            let theta = angle::atan2(ep[0] * ek[1] - ep[1] * ek[0], ep[0] * ek[0] + ep[1] * ek[1]);
             let lbar = 0.5 * (len(ep) + len(ek));
             e_bend += theta * theta / lbar;
             e_spring += (len(ek) - self.rest_len[k]).powi(2);
@@ -89,6 +79,94 @@ impl Membrane {
         let da = super::shape::polygon_area(&self.pos) - self.area0;
         0.5 * m.kappa * e_bend + 0.5 * m.kappa_p * e_spring + 0.5 * m.kappa_a * da * da
     }
+}
+
+/// Length and unit tangent of the segment a → b.
+#[inline(always)]
+fn segment(a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
+    let e = [b[0] - a[0], b[1] - a[1]];
+    let l = (e[0] * e[0] + e[1] * e[1]).sqrt();
+    (l, [e[0] / l, e[1] / l])
+}
+
+/// R_j = M_j n̂_j + S_j t̂_j of segment j (length `l`, tangent `t`, rest length `l0`) between
+/// node curvatures `cj` and `cn` (module docs).
+#[inline(always)]
+fn resultant(m: &Mechanics, l: f64, t: [f64; 2], l0: f64, cj: f64, cn: f64) -> [f64; 2] {
+    let mm = m.kappa * (cn - cj) / l;
+    let ss = m.kappa_p * (l - l0) - 0.25 * m.kappa * (cj * cj + cn * cn);
+    // n̂ = (t_y, −t_x)
+    [mm * t[1] + ss * t[0], -mm * t[0] + ss * t[1]]
+}
+
+/// F_k = R_k − R_{k−1} − κ_A (A − A0) ∂A/∂X_k at a node between neighbours `xm` and `xp`.
+#[inline(always)]
+fn node_force(before: [f64; 2], cur: [f64; 2], xm: [f64; 2], xp: [f64; 2], area_term: f64) -> [f64; 2] {
+    // ∂A/∂X_k = ½ R_cw(X_{k+1} − X_{k−1}), R_cw(x, y) = (y, −x)
+    let da = [0.5 * (xp[1] - xm[1]), -0.5 * (xp[0] - xm[0])];
+    [cur[0] - before[0] + area_term * da[0], cur[1] - before[1] + area_term * da[1]]
+}
+
+/// One membrane's force pass: its nodes, rest lengths and the scratch it writes.
+struct ForcePass<'a> {
+    m: &'a Mechanics,
+    area_term: f64,
+    pos: &'a [[f64; 2]],
+    rest: &'a [f64],
+    force: &'a mut [[f64; 2]],
+    len: &'a mut [f64],
+    tan: &'a mut [[f64; 2]],
+    curv: &'a mut [f64],
+    res: &'a mut [[f64; 2]],
+}
+
+impl ForcePass<'_> {
+    /// Segments, node curvatures c_k = θ_k/l̄_k (θ_k the turning angle from segment k − 1 to
+    /// segment k, l̄_k their mean length), segment resultants, node forces. Each pass is a
+    /// loop without the cyclic wrap, the wrapped element done apart, so that it runs several
+    /// nodes at a time; `angle::atan2` has no branches. Node by node, with glibc's `atan2`,
+    /// the pass took 3.0 µs per step for the 126 nodes at R0 = 20 (nineteenth session,
+    /// docs/performance.md).
+    #[inline(always)]
+    fn run(self) {
+        let ForcePass { m, area_term, pos, rest, force, len, tan, curv, res } = self;
+        let n = pos.len();
+        for j in 0..n - 1 {
+            (len[j], tan[j]) = segment(pos[j], pos[j + 1]);
+        }
+        (len[n - 1], tan[n - 1]) = segment(pos[n - 1], pos[0]);
+        curv[0] = curvature(tan[n - 1], tan[0], len[n - 1], len[0]);
+        for k in 1..n {
+            curv[k] = curvature(tan[k - 1], tan[k], len[k - 1], len[k]);
+        }
+        // Segment resultant R_j = M_j n̂_j + S_j t̂_j; F_k = R_k − R_{k−1} + area term.
+        for j in 0..n - 1 {
+            res[j] = resultant(m, len[j], tan[j], rest[j], curv[j], curv[j + 1]);
+        }
+        res[n - 1] = resultant(m, len[n - 1], tan[n - 1], rest[n - 1], curv[n - 1], curv[0]);
+        force[0] = node_force(res[n - 1], res[0], pos[n - 1], pos[1 % n], area_term);
+        for k in 1..n - 1 {
+            force[k] = node_force(res[k - 1], res[k], pos[k - 1], pos[k + 1], area_term);
+        }
+        if n > 1 {
+            force[n - 1] = node_force(res[n - 2], res[n - 1], pos[n - 2], pos[0], area_term);
+        }
+    }
+
+    /// `run` compiled with AVX2: four nodes per vector instead of two. The same bits (no
+    /// fused operations).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(self) {
+        self.run()
+    }
+}
+
+/// θ / l̄ at the node between a segment (tangent `tp`, length `lp`) and the next (`tk`, `lk`).
+#[inline(always)]
+fn curvature(tp: [f64; 2], tk: [f64; 2], lp: f64, lk: f64) -> f64 {
+    let theta = angle::atan2(tp[0] * tk[1] - tp[1] * tk[0], tp[0] * tk[0] + tp[1] * tk[1]);
+    theta / (0.5 * (lp + lk))
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //!
 //! Node coordinates are stored unwrapped (a membrane crossing the periodic x boundary keeps
 //! contiguous coordinates); they are wrapped only when indexing the lattice.
+pub mod angle;
 pub mod forces;
 pub mod repulsion;
 pub mod shape;
@@ -114,16 +115,6 @@ pub(crate) fn next(k: usize, n: usize) -> usize {
     }
 }
 
-/// The node before k on a closed contour of n nodes, (k + n − 1) mod n.
-#[inline(always)]
-pub(crate) fn prev(k: usize, n: usize) -> usize {
-    if k == 0 {
-        n - 1
-    } else {
-        k - 1
-    }
-}
-
 #[inline]
 pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
@@ -131,14 +122,13 @@ pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::{next, prev};
+    use super::next;
 
     #[test]
-    fn next_and_prev_are_the_cyclic_neighbours() {
+    fn next_is_the_cyclic_neighbour() {
         for n in 1..9 {
             for k in 0..n {
                 assert_eq!(next(k, n), (k + 1) % n);
-                assert_eq!(prev(k, n), (k + n - 1) % n);
             }
         }
     }
