@@ -129,18 +129,48 @@ impl<T: Real> ForceField<T> {
     /// `xs`, rows `ys`, 1D weights `wx`, `wy`, node force `f`), in the same order and with the
     /// same products, so the same bits; the index checks are made once per node instead of
     /// per cell (the spreading of `ibm::spread::spread_keep`, docs/performance.md).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn add_block(&mut self, xs: &[usize; 4], wx: &[f64; 4], ys: &[usize; 4], wy: &[f64; 4], f: &[f64; 2]) {
         let nx = self.grid.nx;
         assert!(xs.iter().all(|&x| x < nx));
-        for b in 0..4 {
-            let y = ys[b];
-            let row = y * nx;
-            let (rx, ry) = (&mut self.fx[row..row + nx], &mut self.fy[row..row + nx]);
-            for a in 0..4 {
-                let w = wx[a] * wy[b];
-                rx[xs[a]] += T::from_f64(w * f[0]);
-                ry[xs[a]] += T::from_f64(w * f[1]);
+        let x0 = xs[0];
+        if xs[1] == x0 + 1 && xs[2] == x0 + 2 && xs[3] == x0 + 3 {
+            // Four adjacent columns (the stencil does not wrap): each row's four cells as one
+            // array, which the compiler adds as one vector. The same products and additions
+            // per cell, so the same bits; cell by cell the block was about 45 cycles per
+            // node (nineteenth session, docs/performance.md).
+            for b in 0..4 {
+                let c = ys[b] * nx + x0;
+                let (mut px, mut py) = ([T::ZERO; 4], [T::ZERO; 4]);
+                for a in 0..4 {
+                    let w = wx[a] * wy[b];
+                    (px[a], py[a]) = (T::from_f64(w * f[0]), T::from_f64(w * f[1]));
+                }
+                // Each array read, added to and written back whole (interleaved through the
+                // two slices, the compiler kept the cells one by one: they might alias).
+                let rx: &mut [T; 4] = (&mut self.fx[c..c + 4]).try_into().expect("four cells");
+                let mut vx = *rx;
+                for a in 0..4 {
+                    vx[a] += px[a];
+                }
+                *rx = vx;
+                let ry: &mut [T; 4] = (&mut self.fy[c..c + 4]).try_into().expect("four cells");
+                let mut vy = *ry;
+                for a in 0..4 {
+                    vy[a] += py[a];
+                }
+                *ry = vy;
+            }
+        } else {
+            for b in 0..4 {
+                let y = ys[b];
+                let row = y * nx;
+                let (rx, ry) = (&mut self.fx[row..row + nx], &mut self.fy[row..row + nx]);
+                for a in 0..4 {
+                    let w = wx[a] * wy[b];
+                    rx[xs[a]] += T::from_f64(w * f[0]);
+                    ry[xs[a]] += T::from_f64(w * f[1]);
+                }
             }
         }
         self.mark_block(xs, ys);

@@ -30,7 +30,18 @@ pub(crate) fn spread_keep<T: Real>(
     // the forces: 1.2 % faster coupled step than node by node (in one process, eleventh
     // session; docs/performance.md).
     stencils_into(kernel, grid, boundary, &m.pos, kept);
-    for (f, k) in m.force.iter().zip(kept.iter()) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 was just detected.
+        return unsafe { add_kept_avx2(&m.force, kept, field) };
+    }
+    add_kept(&m.force, kept, field)
+}
+
+/// The node forces `force` added to `field` through their stencils `kept`.
+#[inline(always)]
+fn add_kept<T: Real>(force: &[[f64; 2]], kept: &[(Stencil, Stencil)], field: &mut ForceField<T>) {
+    for (f, k) in force.iter().zip(kept.iter()) {
         let (sx, sy) = (&k.0, &k.1);
         if sx.n == 4 && sy.n == 4 {
             // The 4-point kernels away from the walls: fixed loops, checks hoisted.
@@ -39,6 +50,14 @@ pub(crate) fn spread_keep<T: Real>(
             spread_node(sx, sy, f, field);
         }
     }
+}
+
+/// [`add_kept`] with AVX2: a stencil row's four cells in one vector of f64 (the same bits,
+/// no fused operations).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn add_kept_avx2<T: Real>(force: &[[f64; 2]], kept: &[(Stencil, Stencil)], field: &mut ForceField<T>) {
+    add_kept(force, kept, field)
 }
 
 #[inline]
