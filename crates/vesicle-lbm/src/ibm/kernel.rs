@@ -108,7 +108,26 @@ impl DeltaKernel {
             for m in 0..4 {
                 w[m][k] = wk[m];
             }
-            first[k] = fl[k] as i64 - 1;
+        }
+        // ⌊x⌋ to an integer: AVX2 has no packed f64 → i64 conversion, and `as i64` (which
+        // saturates) became eight scalar conversions with their range checks, about a sixth of
+        // the stencils' time (perf, nineteenth session). For |⌊x⌋| < 2^51, ⌊x⌋ + 1.5·2^52 lies
+        // in [2^52, 2^53), where consecutive integers have consecutive bit patterns, so the
+        // difference of the patterns is ⌊x⌋ itself. Other coordinates (none in a sane run, and
+        // NaN) take `as i64`.
+        const MAGIC: f64 = 6_755_399_441_055_744.0;
+        let mut small = true;
+        for k in 0..8 {
+            small &= x[k].abs() < 1.0e15;
+        }
+        if small {
+            for k in 0..8 {
+                first[k] = (fl[k] + MAGIC).to_bits() as i64 - MAGIC.to_bits() as i64 - 1;
+            }
+        } else {
+            for k in 0..8 {
+                first[k] = fl[k] as i64 - 1;
+            }
         }
     }
 

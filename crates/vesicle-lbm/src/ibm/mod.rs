@@ -108,9 +108,11 @@ fn stencil_from_weights(
 ) {
     let sx = &mut out.0;
     sx.n = n;
-    // One integer division for the first column, not one per column (`wrap_x` is a
-    // `rem_euclid`): the same indices.
-    let first = grid.wrap_x(x0);
+    // One wrap for the first column, not one per column, and a compare rather than the
+    // integer division of `wrap_x` (a `rem_euclid`) when x0 is at most a period off: the same
+    // indices.
+    let span = grid.nx as i64;
+    let first = if (-span..2 * span).contains(&x0) { grid.wrap_x_near(x0) } else { grid.wrap_x(x0) };
     for m in 0..n {
         let i = first + m;
         sx.idx[m] = if i < grid.nx { i } else { i % grid.nx };
@@ -121,8 +123,11 @@ fn stencil_from_weights(
     sy.n = 0;
     match boundary {
         Boundary::PeriodicBox => {
+            // As for x: one wrap, then a compare per row (the same indices).
+            let first = (y0).rem_euclid(grid.ny as i64) as usize;
             for m in 0..n {
-                sy.idx[m] = (y0 + m as i64).rem_euclid(grid.ny as i64) as usize;
+                let j = first + m;
+                sy.idx[m] = if j < grid.ny { j } else { j % grid.ny };
                 sy.w[m] = wy[m];
             }
             sy.n = n;
@@ -157,13 +162,15 @@ mod tests {
     #[test]
     fn batched_stencils_equal_the_node_by_node_ones_to_the_bit() {
         let grid = Grid { nx: 13, ny: 11 };
-        let mut pos = vec![[0.0, 5.0], [-0.0, -0.0], [12.999_999_999, 0.25], [13.0, 10.5], [-1.0, 11.2]];
+        // (The last two: coordinates beyond 1e15, where the batch converts ⌊x⌋ with `as`.)
+        let mut pos =
+            vec![[0.0, 5.0], [-0.0, -0.0], [12.999_999_999, 0.25], [13.0, 10.5], [-1.0, 11.2], [3.0e15 + 0.5, 4.0], [-2.5e15, 3.5]];
         for k in 0..54 {
             let t = k as f64 * 0.731;
             pos.push([6.5 + 8.3 * t.cos(), 5.0 + 6.4 * t.sin()]);
             pos.push([k as f64 * 0.5 - 3.0, (k % 12) as f64 - 0.5]);
         }
-        assert_eq!(pos.len() % 8, 1);
+        assert_eq!(pos.len() % 8, 3);
         for boundary in [Boundary::PeriodicBox, Boundary::Channel { lat_u_wall: 0.01 }] {
             for kernel in [DeltaKernel::Peskin4, DeltaKernel::Peskin3, DeltaKernel::Cosine4, DeltaKernel::Linear2] {
                 let mut batch = vec![(Stencil::EMPTY, Stencil::EMPTY); pos.len()];
