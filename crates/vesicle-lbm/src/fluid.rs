@@ -896,12 +896,17 @@ fn prefill_row<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: 
 }
 
 #[inline(always)]
-fn prefill_row_with<T: Real, const WALL: bool>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
+fn prefill_row_with<T: Real, const WALL: bool>(
+    p: &PrefillRow<'_, T>,
+    chunks: &[(usize, usize)],
+    memo: &mut [(u64, f64, f64)],
+) {
     for &(first, last) in chunks {
         let mut i = first;
         loop {
             let i0 = i.min(last);
-            let out: &mut [(u64, f64, f64); PREFILL_CHUNK] = (&mut memo[i0..i0 + PREFILL_CHUNK]).try_into().expect("a chunk");
+            let out: &mut [(u64, f64, f64); PREFILL_CHUNK] =
+                (&mut memo[i0..i0 + PREFILL_CHUNK]).try_into().expect("a chunk");
             prefill_chunk::<T, WALL>(p, i0, out);
             if i0 == last {
                 break;
@@ -913,7 +918,11 @@ fn prefill_row_with<T: Real, const WALL: bool>(p: &PrefillRow<'_, T>, chunks: &[
 
 /// The `PREFILL_CHUNK` nodes from interior index i (a loop the compiler vectorises whole).
 #[inline(always)]
-fn prefill_chunk<T: Real, const WALL: bool>(p: &PrefillRow<'_, T>, i: usize, memo: &mut [(u64, f64, f64); PREFILL_CHUNK]) {
+fn prefill_chunk<T: Real, const WALL: bool>(
+    p: &PrefillRow<'_, T>,
+    i: usize,
+    memo: &mut [(u64, f64, f64); PREFILL_CHUNK],
+) {
     const C: usize = PREFILL_CHUNK;
     let mut h = [[0.0f64; C]; Q];
     for q in 0..Q {

@@ -163,8 +163,15 @@ mod tests {
     fn batched_stencils_equal_the_node_by_node_ones_to_the_bit() {
         let grid = Grid { nx: 13, ny: 11 };
         // (The last two: coordinates beyond 1e15, where the batch converts ⌊x⌋ with `as`.)
-        let mut pos =
-            vec![[0.0, 5.0], [-0.0, -0.0], [12.999_999_999, 0.25], [13.0, 10.5], [-1.0, 11.2], [3.0e15 + 0.5, 4.0], [-2.5e15, 3.5]];
+        let mut pos = vec![
+            [0.0, 5.0],
+            [-0.0, -0.0],
+            [12.999_999_999, 0.25],
+            [13.0, 10.5],
+            [-1.0, 11.2],
+            [3.0e15 + 0.5, 4.0],
+            [-2.5e15, 3.5],
+        ];
         for k in 0..54 {
             let t = k as f64 * 0.731;
             pos.push([6.5 + 8.3 * t.cos(), 5.0 + 6.4 * t.sin()]);

@@ -19,7 +19,8 @@ const PI_LO: f64 = 1.2246467991473532e-16;
 /// atan(t) ≈ t + t·z·P(z)/Q(z), z = t², for |t| ≤ 0.66: the rational approximation of Cephes
 /// (S. L. Moshier, `atan.c`; relative error 2.2e-16 peak over that range, as Cephes states
 /// it). Coefficients from the highest degree down; Q is monic.
-const P: [f64; 5] = [-0.8750608600031904, -16.157537187333652, -75.00855792314705, -122.88666844901361, -64.85021904942025];
+const P: [f64; 5] =
+    [-0.8750608600031904, -16.157537187333652, -75.00855792314705, -122.88666844901361, -64.85021904942025];
 const Q: [f64; 5] = [24.858464901423062, 165.02700983169885, 432.88106049129027, 485.3903996359137, 194.5506571482614];
 
 /// atan2(y, x) in [−π, π] for finite y and x, within 2 ulp of the C library's value (test
@@ -98,7 +99,15 @@ mod tests {
             let (ta, tb) = ([phi.cos(), phi.sin()], [(phi + dphi).cos(), (phi + dphi).sin()]);
             check(ta[0] * tb[1] - ta[1] * tb[0], ta[0] * tb[0] + ta[1] * tb[1]);
         }
-        for &(y, x) in &[(1.0, 1.0), (1.0, -1.0), (0.66, 1.0), (0.660_000_000_000_000_1, 1.0), (1.0, 0.66), (1e-300, 1.0), (1.0, 1e-300)] {
+        for &(y, x) in &[
+            (1.0, 1.0),
+            (1.0, -1.0),
+            (0.66, 1.0),
+            (0.660_000_000_000_000_1, 1.0),
+            (1.0, 0.66),
+            (1e-300, 1.0),
+            (1.0, 1e-300),
+        ] {
             for (sy, sx) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
                 check(sy * y, sx * x);
             }
