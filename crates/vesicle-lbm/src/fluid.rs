@@ -1189,15 +1189,17 @@ mod tests {
         assert!(f.all_finite() && r.all_finite() && t.all_finite());
     }
 
-    /// `prefill_velocity` fills the velocity memo run by run, vectorised, adding Ladd's term in
-    /// the rows next to a moving wall only; `macroscopic` computes one node, the reference it
-    /// must equal to the bit. Every node of a sheared channel (both wall rows) and of a
-    /// periodic box (the seams), under a force field, f64 and f32.
+    /// `prefill_velocity` fills the velocity memo in chunks of eight nodes, vectorised, adding
+    /// Ladd's term in the rows next to a moving wall only; `macroscopic` computes one node, the
+    /// reference it must equal to the bit. Every node of a sheared channel (both wall rows) and
+    /// of a periodic box (the seams), under a force field, f64 and f32; then boxes of columns
+    /// narrower than a chunk, across the seam and along it, where the chunks are widened and
+    /// every node they reach must still hold its own value; and rows too narrow for a chunk.
     #[test]
     fn the_prefilled_velocities_equal_the_node_by_node_ones_to_the_bit() {
-        fn check<T: Real>(boundary: Boundary) {
+        fn check<T: Real>(boundary: Boundary, nx: usize) {
             let cfg = FluidConfig {
-                nx: 21,
+                nx,
                 ny: 9,
                 boundary,
                 collision: CollisionKind::Trt { magic: 0.1875 },
@@ -1208,26 +1210,42 @@ mod tests {
             };
             let mut f = Fluid::<T>::new(cfg).unwrap();
             f.init_shear();
-            for step in 0..5 {
-                for (x, y) in [(0, 0), (3, 4), (20, 8), (10, 1)] {
+            let g = f.grid();
+            // A column box [x0, x1] (unwrapped) is prefilled: its nodes are stamped, and every
+            // stamped node (also those a widened chunk reached) holds `macroscopic`'s value.
+            let check_box = |f: &mut Fluid<T>, x0: i64, x1: i64| {
+                f.prefill_velocity(x0, x1, 0, g.ny as i64 - 1);
+                for y in 0..g.ny {
+                    for x in 0..g.nx {
+                        let (stamp, mx, my) = f.vel_memo[g.cell(x, y)];
+                        let inside = (x0..=x1).any(|c| c.rem_euclid(g.nx as i64) == x as i64);
+                        assert!(!inside || stamp == f.steps, "nx {nx}: node ({x}, {y}) of [{x0}, {x1}] not prefilled");
+                        if stamp == f.steps {
+                            let (_, ux, uy) = f.macroscopic(x, y);
+                            assert_eq!(
+                                (mx.to_bits(), my.to_bits()),
+                                (ux.to_bits(), uy.to_bits()),
+                                "nx {nx}: node ({x}, {y})"
+                            );
+                        }
+                    }
+                }
+            };
+            let boxes = [(0, g.nx as i64 - 1), (3, 5), (-2, 1), (g.nx as i64 - 3, g.nx as i64 - 1), (1, 1)];
+            for (step, (x0, x1)) in boxes.into_iter().enumerate() {
+                for (x, y) in [(0, 0), (3, 4), (nx - 1, 8), (10 % nx, 1)] {
                     f.force_mut().add(x, y, 1e-4 * (step + 1) as f64, -2e-4);
                 }
+                // A new step each time, so that no stamp is left from the box before.
                 f.step();
-            }
-            let g = f.grid();
-            f.prefill_velocity(0, g.nx as i64 - 1, 0, g.ny as i64 - 1);
-            for y in 0..g.ny {
-                for x in 0..g.nx {
-                    let (stamp, mx, my) = f.vel_memo[g.cell(x, y)];
-                    let (_, ux, uy) = f.macroscopic(x, y);
-                    assert_eq!(stamp, f.steps, "node ({x}, {y}) not prefilled");
-                    assert_eq!((mx.to_bits(), my.to_bits()), (ux.to_bits(), uy.to_bits()), "node ({x}, {y})");
-                }
+                check_box(&mut f, x0, x1);
             }
         }
-        check::<f64>(Boundary::Channel { lat_u_wall: 0.01 });
-        check::<f32>(Boundary::Channel { lat_u_wall: 0.01 });
-        check::<f64>(Boundary::PeriodicBox);
+        for nx in [21, 6, 10, 11] {
+            check::<f64>(Boundary::Channel { lat_u_wall: 0.01 }, nx);
+            check::<f64>(Boundary::PeriodicBox, nx);
+        }
+        check::<f32>(Boundary::Channel { lat_u_wall: 0.01 }, 21);
     }
 
     /// The one-buffer sweep saves exactly the runs read after the new row two above took their

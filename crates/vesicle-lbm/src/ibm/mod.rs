@@ -124,7 +124,7 @@ fn stencil_from_weights(
     match boundary {
         Boundary::PeriodicBox => {
             // As for x: one wrap, then a compare per row (the same indices).
-            let first = (y0).rem_euclid(grid.ny as i64) as usize;
+            let first = y0.rem_euclid(grid.ny as i64) as usize;
             for m in 0..n {
                 let j = first + m;
                 sy.idx[m] = if j < grid.ny { j } else { j % grid.ny };
