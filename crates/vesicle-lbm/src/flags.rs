@@ -177,16 +177,8 @@ pub fn point_in_polygon(p: [f64; 2], poly: &[[f64; 2]]) -> bool {
 mod tests {
     use super::*;
 
-    /// A small deterministic generator (xorshift) so the random polygons are reproducible.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    // Reproducible random polygons.
+    use crate::test_rng::Rng;
 
     #[test]
     fn scanline_flags_equal_brute_force_point_in_polygon() {

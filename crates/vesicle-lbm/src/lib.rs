@@ -36,6 +36,8 @@ pub mod rounding;
 pub mod simd;
 pub mod simulation;
 pub mod suspension;
+#[cfg(test)]
+mod test_rng;
 
 pub use boundary::Boundary;
 pub use collision::CollisionKind;

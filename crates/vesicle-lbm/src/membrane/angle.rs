@@ -45,8 +45,11 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     let a = t * (z * p / q) + t;
     // atan r (Cephes adds half of π/2's missing part with π/4).
     let a = if big { FRAC_PI_4 + (a + 0.5 * FRAC_PI_2_LO) } else { a };
-    let a = if steep { (FRAC_PI_2 - a) + FRAC_PI_2_LO } else { a };
-    let a = if x.is_sign_negative() && den != 0.0 { (PI - a) + PI_LO } else { a };
+    // The missing part taken with −a first, so that only the final addition of the large
+    // constant rounds noticeably ((π − a) + lo rounds twice: against a correctly rounded
+    // reference 28 % more results were an ulp off, mpmath check, nineteenth session).
+    let a = if steep { FRAC_PI_2 + (FRAC_PI_2_LO - a) } else { a };
+    let a = if x.is_sign_negative() && den != 0.0 { PI + (PI_LO - a) } else { a };
     a.copysign(y)
 }
 
@@ -63,17 +66,7 @@ mod tests {
         a.abs().to_bits().abs_diff(b.abs().to_bits())
     }
 
-    /// A small generator (xorshift64*), so the test needs no crate and sees the same numbers
-    /// every run.
-    struct Rng(u64);
-    impl Rng {
-        fn uniform(&mut self) -> f64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::test_rng::Rng;
 
     #[test]
     fn atan2_agrees_with_the_c_library_to_two_ulp() {
@@ -83,16 +76,18 @@ mod tests {
         // apart, |θ| < 0.2), and the octant boundaries, where the reductions switch.
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
         let mut worst = 0;
+        let mut hist = [0u64; 3];
         let mut check = |y: f64, x: f64| {
             let (mine, libm) = (atan2(y, x), y.atan2(x));
             let d = ulps(mine, libm);
             assert!(d <= 2, "atan2({y:e}, {x:e}) = {mine:e}, the C library's {libm:e}: {d} ulp");
             worst = worst.max(d);
+            hist[d as usize] += 1;
         };
         for _ in 0..200_000 {
-            let (u, v) = (rng.uniform(), rng.uniform());
-            let (sy, sx) = (if rng.uniform() < 0.5 { -1.0 } else { 1.0 }, if rng.uniform() < 0.5 { -1.0 } else { 1.0 });
-            let (ey, ex) = (10f64.powf(40.0 * rng.uniform() - 20.0), 10f64.powf(40.0 * rng.uniform() - 20.0));
+            let (u, v) = (rng.next(), rng.next());
+            let (sy, sx) = (if rng.next() < 0.5 { -1.0 } else { 1.0 }, if rng.next() < 0.5 { -1.0 } else { 1.0 });
+            let (ey, ex) = (10f64.powf(40.0 * rng.next() - 20.0), 10f64.powf(40.0 * rng.next() - 20.0));
             check(sy * u * ey, sx * v * ex);
             check(sy * u, sx * v);
             let (phi, dphi) = (2.0 * PI * u, 0.4 * (v - 0.5));
@@ -112,7 +107,15 @@ mod tests {
                 check(sy * y, sx * x);
             }
         }
-        println!("atan2: at most {worst} ulp from the C library");
+        println!("atan2: at most {worst} ulp from the C library; 0, 1, 2 ulp: {hist:?}");
+        // And most results equal: glibc's atan2 is correctly rounded but for a few cases, and
+        // against mpmath this one was an ulp off in about 22 % of random arguments (the
+        // rounding of y/x carries through). The samples are fixed, so the counts are too:
+        // 78.3 % equal and 2 results 2 ulp off; without the missing part of π/2 73.4 % and 8,
+        // without that of π 76.8 % (both checked, nineteenth session).
+        let total: u64 = hist.iter().sum();
+        assert!(hist[0] as f64 >= 0.775 * total as f64, "only {} of {total} equal to the C library's", hist[0]);
+        assert!(hist[2] <= 4, "{} results 2 ulp off", hist[2]);
     }
 
     #[test]
@@ -127,7 +130,7 @@ mod tests {
         assert_eq!(atan2(2.0, 2.0), FRAC_PI_4);
         let mut rng = Rng(7);
         for _ in 0..10_000 {
-            let (y, x) = (rng.uniform() - 0.5, rng.uniform() - 0.5);
+            let (y, x) = (rng.next() - 0.5, rng.next() - 0.5);
             assert_eq!(atan2(-y, x).to_bits(), (-atan2(y, x)).to_bits());
         }
     }
