@@ -347,6 +347,40 @@ impl<T: Real> Fluid<T> {
         u
     }
 
+    /// [`interpolate_block`](Self::interpolate_block) for two nodes at once, both with full
+    /// 4 × 4 stencils, as (columns, x weights, rows, y weights) each: the same products and
+    /// the same sequential sums per node, so the same bits, but the two nodes' (u_x, u_y)
+    /// pairs side by side in one vector of four, and one chain of dependent additions for
+    /// both. Node by node each node's sixteen additions wait on one another (about 80 cycles
+    /// a node in a profile, twentieth session). `None` when a memo entry of either stencil
+    /// was not prefilled this step (the caller then takes the nodes one by one, which
+    /// computes it).
+    #[inline(always)]
+    pub(crate) fn interpolate_pair(&self, n0: StencilRef<'_>, n1: StencilRef<'_>) -> Option<[[f64; 2]; 2]> {
+        let nx = self.grid.nx;
+        let ny = self.grid.ny;
+        let ok = |n: &StencilRef<'_>| n.0.iter().all(|&x| x < nx) && n.2.iter().all(|&y| y < ny);
+        assert!(ok(&n0) && ok(&n1) && self.vel_memo.len() == self.grid.cells());
+        let steps = self.steps;
+        let mut fresh = true;
+        let mut u = [0.0f64; 4];
+        for b in 0..4 {
+            for a in 0..4 {
+                let (w0, w1) = (n0.1[a] * n0.3[b], n1.1[a] * n1.3[b]);
+                let (c0, c1) = (n0.2[b] * nx + n0.0[a], n1.2[b] * nx + n1.0[a]);
+                // SAFETY: columns < nx and rows < ny (asserted), so c < nx·ny = vel_memo.len().
+                let (e0, e1) = unsafe { (*self.vel_memo.get_unchecked(c0), *self.vel_memo.get_unchecked(c1)) };
+                fresh &= (e0.0 == steps) & (e1.0 == steps);
+                let w = [w0, w0, w1, w1];
+                let v = [e0.1, e0.2, e1.1, e1.2];
+                for i in 0..4 {
+                    u[i] += w[i] * v[i];
+                }
+            }
+        }
+        fresh.then_some([[u[0], u[1]], [u[2], u[3]]])
+    }
+
     /// `velocity_memo` out of line, for a node the prefill did not cover (none in the coupled
     /// step; keeps the interpolation loop small).
     #[cold]
@@ -915,6 +949,10 @@ fn prefill_row_with<T: Real, const WALL: bool>(
         }
     }
 }
+
+/// A full 4 × 4 stencil as `Fluid::interpolate_pair` takes it: columns, x weights, rows,
+/// y weights.
+pub(crate) type StencilRef<'a> = (&'a [usize; 4], &'a [f64; 4], &'a [usize; 4], &'a [f64; 4]);
 
 /// The `PREFILL_CHUNK` nodes from interior index i (a loop the compiler vectorises whole).
 #[inline(always)]

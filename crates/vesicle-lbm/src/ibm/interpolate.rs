@@ -25,17 +25,50 @@ pub fn interpolate(
 
 /// [`interpolate`] from `fluid.velocity_memo` with the stencils
 /// [`super::spread::spread_keep`] kept for these very positions (the same numbers, without
-/// computing the stencils again). Full 4 × 4 stencils take `Fluid::interpolate_block`, the
-/// same sums in the same order with the index checks hoisted.
+/// computing the stencils again). Full 4 × 4 stencils take `Fluid::interpolate_pair` two
+/// nodes at a time (AVX2 where present), or `Fluid::interpolate_block`: the same sums in the
+/// same order with the index checks hoisted.
 pub(crate) fn interpolate_kept<T: Real>(m: &mut Membrane, kept: &[(Stencil, Stencil)], fluid: &mut Fluid<T>) {
-    for (v, k) in m.vel.iter_mut().zip(kept) {
-        let (sx, sy) = (&k.0, &k.1);
-        *v = if sx.n == 4 && sy.n == 4 {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: AVX2 was just detected.
+        return unsafe { interpolate_kept_avx2(&mut m.vel, kept, fluid) };
+    }
+    interpolate_kept_with(&mut m.vel, kept, fluid)
+}
+
+#[inline(always)]
+fn interpolate_kept_with<T: Real>(vel: &mut [[f64; 2]], kept: &[(Stencil, Stencil)], fluid: &mut Fluid<T>) {
+    let full = |k: &(Stencil, Stencil)| k.0.n == 4 && k.1.n == 4;
+    let n = vel.len().min(kept.len());
+    let mut i = 0;
+    while i < n {
+        if i + 1 < n && full(&kept[i]) && full(&kept[i + 1]) {
+            let (k0, k1) = (&kept[i], &kept[i + 1]);
+            let pair = fluid
+                .interpolate_pair((&k0.0.idx, &k0.0.w, &k0.1.idx, &k0.1.w), (&k1.0.idx, &k1.0.w, &k1.1.idx, &k1.1.w));
+            if let Some([u0, u1]) = pair {
+                (vel[i], vel[i + 1]) = (u0, u1);
+                i += 2;
+                continue;
+            }
+        }
+        let (sx, sy) = (&kept[i].0, &kept[i].1);
+        vel[i] = if full(&kept[i]) {
             fluid.interpolate_block(&sx.idx, &sx.w, &sy.idx, &sy.w)
         } else {
             interpolate_node(sx, sy, &mut |x, y| fluid.velocity_memo(x, y))
         };
+        i += 1;
     }
+}
+
+/// [`interpolate_kept_with`] with AVX2: the pair's four sums in one vector (no fused
+/// operations, so the same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn interpolate_kept_avx2<T: Real>(vel: &mut [[f64; 2]], kept: &[(Stencil, Stencil)], fluid: &mut Fluid<T>) {
+    interpolate_kept_with(vel, kept, fluid)
 }
 
 #[inline]
@@ -50,4 +83,91 @@ fn interpolate_node(sx: &Stencil, sy: &Stencil, u_at: &mut impl FnMut(usize, usi
         }
     }
     u
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collision::CollisionKind;
+    use crate::fluid::FluidConfig;
+    use crate::ibm::spread::spread_keep;
+
+    /// `interpolate_kept`, which takes full stencils two nodes at a time, gives each node the
+    /// bits of the reference `interpolate` (a node at a time, stencils computed afresh):
+    /// with the velocities prefilled; with none prefilled, where every pair misses and its
+    /// nodes are computed one by one on demand; and with one node's stencil alone left
+    /// unfilled, so that the pair it belongs to misses while the others do not. Nodes near
+    /// the wall have clipped stencils (not full), so pairs, single full nodes and clipped
+    /// ones follow each other; the membrane has an odd number of nodes, so the last one is
+    /// alone.
+    #[test]
+    fn kept_stencils_interpolate_to_the_reference_bits_in_pairs_and_alone() {
+        let cfg = FluidConfig {
+            nx: 40,
+            ny: 24,
+            boundary: Boundary::Channel { lat_u_wall: 0.02 },
+            collision: CollisionKind::Trt { magic: 0.1875 },
+            tau_out: 1.0,
+            tau_in: 1.0,
+            lat_body_force: [0.0, 0.0],
+            threads: 1,
+        };
+        let grid = Grid { nx: 40, ny: 24 };
+        let boundary = cfg.boundary;
+        let kernel = DeltaKernel::Peskin4;
+        // 21 nodes on a circle whose lowest nodes come within a cell of the bottom wall.
+        let nodes: Vec<[f64; 2]> = (0..21)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 21.0;
+                [20.3 + 7.0 * a.cos(), 7.6 + 7.2 * a.sin()]
+            })
+            .collect();
+        let mut m = Membrane::from_nodes(nodes);
+        for (k, f) in m.force.iter_mut().enumerate() {
+            *f = [1e-4 * (k as f64).sin(), -1e-4 * (k as f64).cos()];
+        }
+        let kept_for = |fluid: &mut Fluid<f64>, m: &Membrane| {
+            let mut kept = vec![(Stencil::EMPTY, Stencil::EMPTY); m.len()];
+            let field = fluid.force_mut();
+            field.clear();
+            spread_keep(m, kernel, &grid, &boundary, field, &mut kept);
+            kept
+        };
+        let full = |k: &(Stencil, Stencil)| k.0.n == 4 && k.1.n == 4;
+        for case in ["prefilled", "none prefilled", "one node unfilled"] {
+            let mut fluid = Fluid::<f64>::new(cfg).unwrap();
+            fluid.init_shear();
+            let kept = kept_for(&mut fluid, &m);
+            assert!(kept.iter().any(|k| !full(k)) && kept.iter().filter(|k| full(k)).count() > 4);
+            fluid.step();
+            match case {
+                "prefilled" => fluid.prefill_forced(),
+                "none prefilled" => {}
+                _ => {
+                    // Every node's stencil cells computed except node 5's (not shared with
+                    // another node's stencil).
+                    let cells = |k: &(Stencil, Stencil)| -> Vec<(usize, usize)> {
+                        k.1.idx[..k.1.n].iter().flat_map(|&y| k.0.idx[..k.0.n].iter().map(move |&x| (x, y))).collect()
+                    };
+                    let mine = cells(&kept[5]);
+                    for (i, k) in kept.iter().enumerate() {
+                        for c in cells(k) {
+                            if i != 5 && !mine.contains(&c) {
+                                fluid.velocity_memo(c.0, c.1);
+                            }
+                        }
+                    }
+                    assert!(full(&kept[5]) && full(&kept[4]), "node 5 pairs with node 4");
+                }
+            }
+            let mut fast = m.clone();
+            interpolate_kept(&mut fast, &kept, &mut fluid);
+            let mut slow = m.clone();
+            interpolate(&mut slow, kernel, &grid, &boundary, |x, y| fluid.velocity_memo(x, y));
+            for (k, (a, b)) in fast.vel.iter().zip(&slow.vel).enumerate() {
+                assert!(a[0] != 0.0 || a[1] != 0.0, "{case}: node {k} has no velocity");
+                assert_eq!([a[0].to_bits(), a[1].to_bits()], [b[0].to_bits(), b[1].to_bits()], "{case}: node {k}");
+            }
+        }
+    }
 }
