@@ -1076,6 +1076,7 @@ impl<T: Real> SweepContext<'_, T> {
             inside: &self.inside[cells.clone()],
             fx: &self.force.fx[cells.clone()],
             fy: &self.force.fy[cells],
+            force_mask: self.force.row_mask(y).unwrap_or(u64::MAX),
             body: self.body,
             rates_out: self.rates_out,
             rates_in: self.rates_in,

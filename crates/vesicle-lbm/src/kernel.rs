@@ -58,6 +58,10 @@ pub(crate) struct RowInputs<'a, T> {
     /// Force field of this row (read when `FORCED`).
     pub fx: &'a [T],
     pub fy: &'a [T],
+    /// The force field's block bits of this row in one word (`ForceField::row_mask`, read
+    /// when `FORCED`), or all ones where the row is wider than one word holds: packs on no
+    /// marked block hold no force, and take the force-free collision without loading it.
+    pub force_mask: u64,
     /// Uniform body force added to the field (read when `FORCED`).
     pub body: (T, T),
     pub rates_out: &'a Rates<T>,
@@ -335,9 +339,9 @@ fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, cons
         *rout
     };
     let f = if FORCED {
-        (Pack(seam_window::<T, L, 0>(inp.fx, nx)), Pack(seam_window::<T, L, 0>(inp.fy, nx)))
+        Some((Pack(seam_window::<T, L, 0>(inp.fx, nx)), Pack(seam_window::<T, L, 0>(inp.fy, nx))))
     } else {
-        (Pack::ZERO, Pack::ZERO)
+        None
     };
     collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
     for q in 0..Q {
@@ -564,7 +568,18 @@ unsafe fn one_pack<
     } else {
         *rout
     };
-    let f = if FORCED { (Pack::load(&inp.fx[x0..]), Pack::load(&inp.fy[x0..])) } else { (Pack::ZERO, Pack::ZERO) };
+    // A forced row carries its force on a few packs only (near a membrane); the others lie
+    // on no block the spreading marked and are known to be force-free without loading the
+    // force, which the sweep has evicted from the near caches by then (all ones in the mask:
+    // load and test it). Bits x0/BLOCK … of the mask cover the pack's columns x0 … x0 + L − 1.
+    // (Wider rows have the mask all ones, whatever the shift, so the shift may wrap there.)
+    let marked =
+        inp.force_mask.wrapping_shr((x0 / crate::forcing::BLOCK) as u32) & ((1 << (L / crate::forcing::BLOCK + 1)) - 1);
+    let f = if FORCED && (!no_body || marked != 0) {
+        Some((Pack::load(&inp.fx[x0..]), Pack::load(&inp.fy[x0..])))
+    } else {
+        None
+    };
     if !RELOAD {
         let mut h = [Pack::<T, L>::ZERO; Q];
         for q in 0..Q {
@@ -594,15 +609,18 @@ unsafe fn one_pack<
 #[inline(always)]
 fn collide_pack<T: Real, C: Collide, P: Populations<Pack<T, L>>, const FORCED: bool, const L: usize>(
     h: &mut P,
-    f: (Pack<T, L>, Pack<T, L>),
+    f: Option<(Pack<T, L>, Pack<T, L>)>,
     body: (Pack<T, L>, Pack<T, L>),
     no_body: bool,
     r: &Rates<Pack<T, L>>,
 ) {
-    if FORCED && !(no_body && Pack::both_zero(f.0, f.1)) {
-        C::collide_with::<Pack<T, L>, P, true>(h, f.0 + body.0, f.1 + body.1, r);
-    } else {
-        C::collide_with::<Pack<T, L>, P, false>(h, Pack::ZERO, Pack::ZERO, r);
+    match f {
+        Some(f) if FORCED && !(no_body && Pack::both_zero(f.0, f.1)) => {
+            C::collide_with::<Pack<T, L>, P, true>(h, f.0 + body.0, f.1 + body.1, r);
+        }
+        _ => {
+            C::collide_with::<Pack<T, L>, P, false>(h, Pack::ZERO, Pack::ZERO, r);
+        }
     }
 }
 

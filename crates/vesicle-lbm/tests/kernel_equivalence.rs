@@ -120,6 +120,9 @@ fn check<T: Real + PartialEq>() {
             scenes.push(Scene { nx, ny, boundary, sweep: Sweep::OneBuffer });
         }
     }
+    // Rows of more than 256 columns hold their force field's block bits in more than one
+    // word, and the kernel tests the force of every pack of a forced row (its mask all ones).
+    scenes.push(Scene { nx: 300, ny: 23, boundary: channel, sweep: Sweep::OneBuffer });
     for collision in [CollisionKind::Trt { magic: 3.0 / 16.0 }, CollisionKind::Bgk] {
         for sc in &scenes {
             for body in [true, false] {

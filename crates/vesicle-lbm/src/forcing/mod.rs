@@ -108,6 +108,15 @@ impl<T: Real> ForceField<T> {
         }
     }
 
+    /// Row `y`'s block bits as one word, when one word holds them all (rows of at most
+    /// 64·`BLOCK` columns): bit b set when a column of block b was written since the last
+    /// `clear`, clear when every column of the block holds no force (`clear` zeroes the
+    /// written blocks, and every write marks its block). `None` for wider rows.
+    #[inline]
+    pub(crate) fn row_mask(&self, y: usize) -> Option<u64> {
+        (self.words_per_row == 1).then(|| self.blocks[y])
+    }
+
     /// Records that column x of row y is written.
     #[inline(always)]
     fn mark(&mut self, y: usize, x: usize) {
