@@ -1181,6 +1181,24 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
 }
 
 #[cfg(test)]
+impl FluidConfig {
+    /// A TRT channel (magic 3/16) of nx × ny nodes, its top wall moving at `lat_u_wall`, τ = 1
+    /// inside and out, no body force: the tests' plain fluid.
+    pub(crate) fn test_channel(nx: usize, ny: usize, lat_u_wall: f64, threads: usize) -> Self {
+        FluidConfig {
+            nx,
+            ny,
+            boundary: Boundary::Channel { lat_u_wall },
+            collision: CollisionKind::Trt { magic: 0.1875 },
+            tau_out: 1.0,
+            tau_in: 1.0,
+            lat_body_force: [0.0, 0.0],
+            threads,
+        }
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
 
@@ -1191,16 +1209,7 @@ mod tests {
     }
 
     fn channel(threads: usize) -> Fluid<f64> {
-        let cfg = FluidConfig {
-            nx: 20,
-            ny: 10,
-            boundary: Boundary::Channel { lat_u_wall: 0.01 },
-            collision: CollisionKind::Trt { magic: 0.1875 },
-            tau_out: 1.0,
-            tau_in: 1.0,
-            lat_body_force: [0.0, 0.0],
-            threads,
-        };
+        let cfg = FluidConfig::test_channel(20, 10, 0.01, threads);
         Fluid::new(cfg).unwrap()
     }
 

@@ -88,7 +88,6 @@ fn interpolate_node(sx: &Stencil, sy: &Stencil, u_at: &mut impl FnMut(usize, usi
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::collision::CollisionKind;
     use crate::fluid::FluidConfig;
     use crate::ibm::spread::spread_keep;
 
@@ -102,16 +101,7 @@ mod tests {
     /// alone.
     #[test]
     fn kept_stencils_interpolate_to_the_reference_bits_in_pairs_and_alone() {
-        let cfg = FluidConfig {
-            nx: 40,
-            ny: 24,
-            boundary: Boundary::Channel { lat_u_wall: 0.02 },
-            collision: CollisionKind::Trt { magic: 0.1875 },
-            tau_out: 1.0,
-            tau_in: 1.0,
-            lat_body_force: [0.0, 0.0],
-            threads: 1,
-        };
+        let cfg = FluidConfig::test_channel(40, 24, 0.02, 1);
         let grid = Grid { nx: 40, ny: 24 };
         let boundary = cfg.boundary;
         let kernel = DeltaKernel::Peskin4;
