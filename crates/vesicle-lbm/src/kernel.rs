@@ -571,13 +571,9 @@ unsafe fn one_pack<
     // A forced row carries its force on a few packs only (near a membrane); the others lie
     // on no block the spreading marked and are known to be force-free without loading and
     // testing their force (with all ones in the mask, every pack is loaded and tested).
-    // Bits x0/BLOCK … x0/BLOCK + L/BLOCK of the mask cover the pack's columns x0 … x0 + L − 1,
-    // whether or not x0 is a multiple of BLOCK. Cachegrind: 0.6 % fewer instructions and
-    // 4.8 % fewer mispredicted branches in the coupled f64 step (twentieth session).
-    // (Wider rows have the mask all ones, whatever the shift, so the shift may wrap there.)
-    let marked =
-        inp.force_mask.wrapping_shr((x0 / crate::forcing::BLOCK) as u32) & ((1 << (L / crate::forcing::BLOCK + 1)) - 1);
-    let f = if FORCED && (!no_body || marked != 0) {
+    // Cachegrind: 0.6 % fewer instructions and 4.8 % fewer mispredicted branches in the
+    // coupled f64 step (twentieth session).
+    let f = if FORCED && (!no_body || crate::forcing::mask_marks(inp.force_mask, x0, L)) {
         Some((Pack::load(&inp.fx[x0..]), Pack::load(&inp.fy[x0..])))
     } else {
         None
@@ -604,9 +600,9 @@ unsafe fn one_pack<
     }
 }
 
-/// Collides one pack whose nodes carry the force `f` (read only when `FORCED`). A forced row is
-/// forced only near a membrane (a few packs of the row): without a body force, its other packs
-/// collide without the Guo terms. With F = 0 those terms are exact zeros and J = j, so the bits
+/// Collides one pack whose nodes carry the force `f` (read only when `FORCED`; `None` for a
+/// pack known to be force-free). A forced row is forced only near a membrane (a few packs of
+/// the row): without a body force, its other packs collide without the Guo terms. With F = 0 those terms are exact zeros and J = j, so the bits
 /// are the same (the reference path runs every row forced; `tests/kernel_equivalence.rs`).
 #[inline(always)]
 fn collide_pack<T: Real, C: Collide, P: Populations<Pack<T, L>>, const FORCED: bool, const L: usize>(

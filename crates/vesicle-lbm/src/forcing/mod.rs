@@ -26,6 +26,17 @@ pub struct ForceField<T> {
     grid: Grid,
 }
 
+/// Whether `mask` (a row's `ForceField::row_mask`, or all ones) marks a block holding one of
+/// the columns x0 … x0 + len − 1 (1 ≤ len ≤ 64·`BLOCK`): bits x0/BLOCK … (x0 + len − 1)/BLOCK.
+/// False means that every one of the columns holds no force. An all-ones mask marks every
+/// range, whatever the shift (which may then wrap: rows wider than one word have no mask).
+#[inline(always)]
+pub(crate) fn mask_marks(mask: u64, x0: usize, len: usize) -> bool {
+    let (b0, b1) = (x0 / BLOCK, (x0 + len - 1) / BLOCK);
+    // b1 − b0 < 64, so the shift of 2 stays within the word.
+    mask.wrapping_shr(b0 as u32) & (2u64.wrapping_shl((b1 - b0) as u32).wrapping_sub(1)) != 0
+}
+
 /// Columns per block: four, one vector of the f64 velocity prefill on AVX2 (it converts f32
 /// too). With eight, a one-vesicle R0 = 20 step prefilled 970 nodes, with four 740, and the
 /// prefill took about 14 % less time (two pairs of runs of the same trajectory, fourteenth
@@ -236,6 +247,32 @@ impl<T: Real> ForceField<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `mask_marks` is true exactly when a column of the range shares a block with a written
+    /// column (so never false where a force is): checked against a written field, every range
+    /// of 1 … 16 columns of a 256-column row (packs of 4, 8 and 16 lanes, aligned or not,
+    /// and lengths that are no multiple of a block), and for the all-ones mask.
+    #[test]
+    fn the_pack_mask_marks_every_range_holding_a_written_column() {
+        let nx = 256;
+        let g = Grid { nx, ny: 1 };
+        for written in [vec![0usize], vec![3], vec![4], vec![127, 128], vec![200, 201, 202, 255], vec![]] {
+            let mut f = ForceField::<f64>::new(g);
+            for &x in &written {
+                f.add(x, 0, 1.0, 0.0);
+            }
+            let mask = f.row_mask(0).expect("one word for 256 columns");
+            for len in 1..=16 {
+                for x0 in 0..=nx - len {
+                    let shares = written.iter().any(|&x| (x0 / BLOCK..=(x0 + len - 1) / BLOCK).contains(&(x / BLOCK)));
+                    assert_eq!(mask_marks(mask, x0, len), shares, "columns {x0}+{len}, written {written:?}");
+                    assert!(mask_marks(u64::MAX, x0 + 1000, len), "the all-ones mask marks everything");
+                }
+            }
+        }
+        // Rows wider than 64 blocks have no one-word mask.
+        assert_eq!(ForceField::<f64>::new(Grid { nx: 257, ny: 1 }).row_mask(0), None);
+    }
 
     /// `clear` zeroes every node written since the last clear, whether by `add` or by
     /// `add_block`, also for stencils that wrap across the seam, on grids narrower than a

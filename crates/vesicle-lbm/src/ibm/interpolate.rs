@@ -102,7 +102,7 @@ mod tests {
     #[test]
     fn kept_stencils_interpolate_to_the_reference_bits_in_pairs_and_alone() {
         let cfg = FluidConfig::test_channel(40, 24, 0.02, 1);
-        let grid = Grid { nx: 40, ny: 24 };
+        let grid = Grid { nx: cfg.nx, ny: cfg.ny };
         let boundary = cfg.boundary;
         let kernel = DeltaKernel::Peskin4;
         // 21 nodes on a circle whose lowest nodes come within a cell of the bottom wall.
@@ -147,7 +147,8 @@ mod tests {
                             }
                         }
                     }
-                    assert!(full(&kept[5]) && full(&kept[4]), "node 5 pairs with node 4");
+                    // Nodes 0 … 5 full: pairs (0, 1), (2, 3), (4, 5), so node 5's pair misses.
+                    assert!(kept[..6].iter().all(full), "node 5 pairs with node 4");
                 }
             }
             let mut fast = m.clone();
