@@ -573,7 +573,7 @@ unsafe fn one_pack<
     // testing their force (with all ones in the mask, every pack is loaded and tested).
     // Cachegrind: 0.6 % fewer instructions and 4.8 % fewer mispredicted branches in the
     // coupled f64 step (twentieth session).
-    let f = if FORCED && (!no_body || crate::forcing::mask_marks(inp.force_mask, x0, L)) {
+    let f = if FORCED && (!no_body || crate::forcing::mask_marks::<L>(inp.force_mask, x0)) {
         Some((Pack::load(&inp.fx[x0..]), Pack::load(&inp.fy[x0..])))
     } else {
         None

@@ -26,15 +26,18 @@ pub struct ForceField<T> {
     grid: Grid,
 }
 
-/// Whether `mask` (a row's `ForceField::row_mask`, or all ones) marks a block holding one of
-/// the columns x0 … x0 + len − 1 (1 ≤ len ≤ 64·`BLOCK`): bits x0/BLOCK … (x0 + len − 1)/BLOCK.
-/// False means that every one of the columns holds no force. An all-ones mask marks every
-/// range, whatever the shift (which may then wrap: rows wider than one word have no mask).
+/// Whether `mask` (a row's `ForceField::row_mask`, or all ones) may mark a block holding one
+/// of the columns x0 … x0 + LEN − 1 (1 ≤ LEN < 63·`BLOCK`): it tests the bits x0/BLOCK …
+/// x0/BLOCK + (LEN + BLOCK − 2)/BLOCK, as many as the most blocks LEN columns can reach, so
+/// the width is fixed at compile time; where x0 is aligned that may be one block more than
+/// the columns reach (then the pack's force is loaded and tested). False means that every one
+/// of the columns holds no force. An all-ones mask marks every range, whatever the shift
+/// (which may then wrap: rows wider than one word have no mask). Cachegrind: computing the
+/// exact last block instead cost 1 % more instructions in the coupled f64 step.
 #[inline(always)]
-pub(crate) fn mask_marks(mask: u64, x0: usize, len: usize) -> bool {
-    let (b0, b1) = (x0 / BLOCK, (x0 + len - 1) / BLOCK);
-    // b1 − b0 < 64, so the shift of 2 stays within the word.
-    mask.wrapping_shr(b0 as u32) & (2u64.wrapping_shl((b1 - b0) as u32).wrapping_sub(1)) != 0
+pub(crate) fn mask_marks<const LEN: usize>(mask: u64, x0: usize) -> bool {
+    let width = (LEN + BLOCK - 2) / BLOCK + 1;
+    mask.wrapping_shr((x0 / BLOCK) as u32) & ((1u64 << width) - 1) != 0
 }
 
 /// Columns per block: four, one vector of the f64 velocity prefill on AVX2 (it converts f32
@@ -248,10 +251,11 @@ impl<T: Real> ForceField<T> {
 mod tests {
     use super::*;
 
-    /// `mask_marks` is true exactly when a column of the range shares a block with a written
-    /// column (so never false where a force is): checked against a written field, every range
-    /// of 1 … 16 columns of a 256-column row (packs of 4, 8 and 16 lanes, aligned or not,
-    /// and lengths that are no multiple of a block), and for the all-ones mask.
+    /// `mask_marks` is true whenever a column of the range shares a block with a written
+    /// column (never false where a force is), and false whenever no written column lies in
+    /// the blocks it tests: checked against a written field, every range of 1, 2, 3, 4, 8 and
+    /// 16 columns of a 256-column row (packs of 4, 8 and 16 lanes, aligned or not, and lengths
+    /// that are no multiple of a block), and for the all-ones mask.
     #[test]
     fn the_pack_mask_marks_every_range_holding_a_written_column() {
         let nx = 256;
@@ -262,13 +266,23 @@ mod tests {
                 f.add(x, 0, 1.0, 0.0);
             }
             let mask = f.row_mask(0).expect("one word for 256 columns");
-            for len in 1..=16 {
-                for x0 in 0..=nx - len {
-                    let shares = written.iter().any(|&x| (x0 / BLOCK..=(x0 + len - 1) / BLOCK).contains(&(x / BLOCK)));
-                    assert_eq!(mask_marks(mask, x0, len), shares, "columns {x0}+{len}, written {written:?}");
-                    assert!(mask_marks(u64::MAX, x0 + 1000, len), "the all-ones mask marks everything");
+            fn check<const LEN: usize>(mask: u64, written: &[usize], nx: usize) {
+                for x0 in 0..=nx - LEN {
+                    let b0 = x0 / BLOCK;
+                    let reaches = written.iter().any(|&x| (b0..=(x0 + LEN - 1) / BLOCK).contains(&(x / BLOCK)));
+                    let tested = written.iter().any(|&x| (b0..=b0 + (LEN + BLOCK - 2) / BLOCK).contains(&(x / BLOCK)));
+                    let m = mask_marks::<LEN>(mask, x0);
+                    assert!(!reaches || m, "columns {x0}+{LEN} hold a force, not marked ({written:?})");
+                    assert!(tested || !m, "columns {x0}+{LEN} marked, no written column in the tested blocks");
+                    assert!(mask_marks::<LEN>(u64::MAX, x0 + 1000), "the all-ones mask marks everything");
                 }
             }
+            check::<1>(mask, &written, nx);
+            check::<2>(mask, &written, nx);
+            check::<3>(mask, &written, nx);
+            check::<4>(mask, &written, nx);
+            check::<8>(mask, &written, nx);
+            check::<16>(mask, &written, nx);
         }
         // Rows wider than 64 blocks have no one-word mask.
         assert_eq!(ForceField::<f64>::new(Grid { nx: 257, ny: 1 }).row_mask(0), None);
