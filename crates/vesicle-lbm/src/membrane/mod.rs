@@ -87,13 +87,19 @@ impl Membrane {
     }
 
     /// Bounding box (x_min, x_max, y_min, y_max).
+    ///
+    /// By compares, one `minsd`/`maxsd` per bound and node: `f64::min`/`max` keep their NaN
+    /// rule with three dependent instructions each, and a box was most of a one-vesicle
+    /// repulsion pass (cachegrind, twenty-first session). The same box for any nodes: a
+    /// NaN coordinate is skipped by both forms (a compare with NaN is false), and a bound
+    /// of zero may differ only in the sign of the zero, which no use of the box can tell.
     pub fn bounds(&self) -> [f64; 4] {
         let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
         for p in &self.pos {
-            b[0] = b[0].min(p[0]);
-            b[1] = b[1].max(p[0]);
-            b[2] = b[2].min(p[1]);
-            b[3] = b[3].max(p[1]);
+            b[0] = if p[0] < b[0] { p[0] } else { b[0] };
+            b[1] = if p[0] > b[1] { p[0] } else { b[1] };
+            b[2] = if p[1] < b[2] { p[1] } else { b[2] };
+            b[3] = if p[1] > b[3] { p[1] } else { b[3] };
         }
         b
     }
@@ -122,7 +128,46 @@ pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::next;
+    use super::{next, Membrane};
+    use crate::test_rng::Rng;
+
+    /// The box by compares equals the fold of `f64::min`/`max` it replaced, for random
+    /// contours with repeated values, zeros of both signs and NaN coordinates (a NaN is
+    /// skipped by both); equal as values (the sign of a zero bound may differ).
+    #[test]
+    fn bounds_equal_the_min_max_fold() {
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        for trial in 0..500 {
+            let n = 1 + (rng.next() * 40.0) as usize;
+            let pos: Vec<[f64; 2]> = (0..n)
+                .map(|_| {
+                    let mut v = [0.0; 2];
+                    for c in v.iter_mut() {
+                        let u = rng.next();
+                        *c = if u < 0.1 {
+                            f64::NAN
+                        } else if u < 0.2 {
+                            -0.0
+                        } else if u < 0.3 {
+                            0.0
+                        } else {
+                            (200.0 * rng.next() - 100.0).round() / 4.0
+                        };
+                    }
+                    v
+                })
+                .collect();
+            let mut want = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+            for p in &pos {
+                want = [want[0].min(p[0]), want[1].max(p[0]), want[2].min(p[1]), want[3].max(p[1])];
+            }
+            let got = Membrane::from_nodes(pos.clone()).bounds();
+            for k in 0..4 {
+                let same = got[k] == want[k] || (got[k].is_nan() && want[k].is_nan());
+                assert!(same, "trial {trial}: bound {k} is {} where min/max give {}; nodes {pos:?}", got[k], want[k]);
+            }
+        }
+    }
 
     #[test]
     fn next_is_the_cyclic_neighbour() {

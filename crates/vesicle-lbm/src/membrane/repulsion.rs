@@ -87,14 +87,17 @@ const BOUNDS_ON_STACK: usize = 64;
 /// (`tests::the_culled_repulsion_equals_the_all_pairs_reference_bit_for_bit`).
 pub fn apply(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
     let nv = membranes.len();
-    if rep.strength > 0.0 {
-        let mut stack = [[0.0; 4]; BOUNDS_ON_STACK];
-        if nv <= BOUNDS_ON_STACK {
-            for (b, m) in stack.iter_mut().zip(membranes.iter()) {
-                *b = m.bounds();
-            }
+    // The boxes serve the pairs and the walls: computed once for both (a box costs a pass
+    // over the nodes; with one vesicle two such passes were most of this function's time).
+    let mut stack = [[0.0; 4]; BOUNDS_ON_STACK];
+    let kept = nv <= BOUNDS_ON_STACK;
+    if kept {
+        for (b, m) in stack.iter_mut().zip(membranes.iter()) {
+            *b = m.bounds();
         }
-        let bounds = |ms: &[Membrane], i: usize| if nv <= BOUNDS_ON_STACK { stack[i] } else { ms[i].bounds() };
+    }
+    let bounds = |ms: &[Membrane], i: usize| if kept { stack[i] } else { ms[i].bounds() };
+    if rep.strength > 0.0 {
         for i in 0..nv {
             let bi = bounds(membranes, i);
             for j in i + 1..nv {
@@ -107,7 +110,8 @@ pub fn apply(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
             }
         }
     }
-    walls(membranes, rep, dom);
+    // The pairs move no node: the boxes still hold.
+    walls(membranes, rep, dom, bounds);
 }
 
 /// The all-pairs repulsion (every pair's boxes recomputed, every node against every node):
@@ -126,16 +130,19 @@ pub fn apply_reference(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain
             }
         }
     }
-    walls(membranes, rep, dom);
+    walls(membranes, rep, dom, |ms, i| ms[i].bounds());
 }
 
-fn walls(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain) {
+/// The wall forces, for membranes whose box (`bounds(membranes, i)`) comes within the wall
+/// cut-off of a wall.
+fn walls(membranes: &mut [Membrane], rep: &Repulsion, dom: &Domain, bounds: impl Fn(&[Membrane], usize) -> [f64; 4]) {
     if let (Some((bottom, top)), true) = (dom.walls, rep.wall_strength > 0.0) {
-        for m in membranes.iter_mut() {
-            let b = m.bounds();
+        for i in 0..membranes.len() {
+            let b = bounds(membranes, i);
             if b[2] - bottom >= rep.wall_cutoff && top - b[3] >= rep.wall_cutoff {
                 continue;
             }
+            let m = &mut membranes[i];
             for (p, f) in m.pos.iter().zip(m.force.iter_mut()) {
                 let (db, dt) = (p[1] - bottom, top - p[1]);
                 if db < rep.wall_cutoff {
