@@ -431,6 +431,37 @@ impl<T: Real> Fluid<T> {
     /// vesicle's bounding box has 1600, in runs of whole four-node blocks (runs one block
     /// apart are joined).
     pub fn prefill_forced(&mut self) {
+        // One call of the instruction set's function for all rows, not one per row: per row
+        // the call passed its sources in a struct that the callee spilled again, and the
+        // set-up cost about as much as a third of the computing (twenty-first session).
+        match self.path {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
+            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { self.prefill_forced_avx512() },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 is checked here (a cached flag).
+            KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.prefill_forced_avx2()
+            },
+            _ => self.prefill_forced_in(),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn prefill_forced_avx512(&mut self) {
+        self.prefill_forced_in()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn prefill_forced_avx2(&mut self) {
+        self.prefill_forced_in()
+    }
+
+    /// `prefill_forced`'s rows, compiled into the caller's instruction set.
+    #[inline(always)]
+    fn prefill_forced_in(&mut self) {
         for y in 0..self.grid.ny {
             if !self.force.active[y] {
                 continue;
@@ -457,7 +488,7 @@ impl<T: Real> Fluid<T> {
                 // the end of the row (a few nodes more than needed, the same values).
                 spans[count - 1].1 = self.grid.nx;
             }
-            self.prefill_spans(y, &spans[..count]);
+            self.prefill_spans_in(y, &spans[..count]);
         }
     }
 
@@ -470,6 +501,37 @@ impl<T: Real> Fluid<T> {
     /// remainder node by node, the prefill of about 50 runs of 15 nodes per step took as long
     /// as 3 500 nodes in whole rows (nineteenth session, docs/performance.md).
     fn prefill_spans(&mut self, y: usize, spans: &[(usize, usize)]) {
+        match self.path {
+            // AVX-512 for f64 only: in one process (tenth session) it made the coupled f64 step
+            // 1.5–2 % faster than AVX2, but a coupled f32 step 1–7 % slower (the sixth session
+            // had found 6–10 % for f32, though it ran fewer instructions; docs/performance.md).
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
+            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { self.prefill_spans_avx512(y, spans) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: AVX2 is checked here (a cached flag).
+            KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
+                self.prefill_spans_avx2(y, spans)
+            },
+            _ => self.prefill_spans_in(y, spans),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn prefill_spans_avx512(&mut self, y: usize, spans: &[(usize, usize)]) {
+        self.prefill_spans_in(y, spans)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn prefill_spans_avx2(&mut self, y: usize, spans: &[(usize, usize)]) {
+        self.prefill_spans_in(y, spans)
+    }
+
+    /// [`prefill_spans`](Self::prefill_spans) in the caller's instruction set.
+    #[inline(always)]
+    fn prefill_spans_in(&mut self, y: usize, spans: &[(usize, usize)]) {
         let nx = self.grid.nx;
         // Edge columns wrap their reads: the scalar path.
         for &(a, b) in spans {
@@ -526,21 +588,7 @@ impl<T: Real> Fluid<T> {
             stamp: self.steps,
         };
         let memo = &mut self.vel_memo[c..c + n];
-        let chunks = &chunks[..count];
-        match self.path {
-            // AVX-512 for f64 only: in one process (tenth session) it made the coupled f64 step
-            // 1.5–2 % faster than AVX2, but a coupled f32 step 1–7 % slower (the sixth session
-            // had found 6–10 % for f32, though it ran fewer instructions; docs/performance.md).
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
-            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { prefill_row_avx512(&row, chunks, memo) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: AVX2 is checked here (a cached flag).
-            KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
-                prefill_row_avx2(&row, chunks, memo)
-            },
-            _ => prefill_row(&row, chunks, memo),
-        }
+        prefill_row(&row, &chunks[..count], memo);
     }
 
     /// Post-collision populations (shifted) in the canonical layout `Grid::idx`, whatever
@@ -567,6 +615,11 @@ impl<T: Real> Fluid<T> {
             }
         }
         self.steps = steps;
+        // The memo's entries are stamped by step: with the populations replaced, none is
+        // current (with the same count of steps, `velocity_memo` would serve the old values).
+        for e in self.vel_memo.iter_mut() {
+            e.0 = u64::MAX;
+        }
     }
 
     /// The run of direction q in row y, wherever its slot is.
@@ -869,13 +922,36 @@ impl<T: Real> Fluid<T> {
     pub fn max_speed_memo(&mut self) -> f64 {
         let (nx, ny) = (self.grid.nx as i64, self.grid.ny as i64);
         self.prefill_velocity(0, nx - 1, 0, ny - 1);
-        let m2 = self.vel_memo.iter().fold(0.0f64, |m, &(_, ux, uy)| m.max(ux * ux + uy * uy));
+        // Four running maxima by compares (a NaN is skipped, as `f64::max` skips it), then
+        // the largest of them: the same value as one `f64::max` fold, since the largest of
+        // a set does not depend on the order it is taken in, but four independent chains of
+        // one `maxsd` each instead of one chain of `f64::max`'s three dependent instructions.
+        let mut m = [0.0f64; 4];
+        let chunks = self.vel_memo.chunks_exact(4);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for k in 0..4 {
+                let v = c[k].1 * c[k].1 + c[k].2 * c[k].2;
+                m[k] = if v > m[k] { v } else { m[k] };
+            }
+        }
+        for e in rest {
+            let v = e.1 * e.1 + e.2 * e.2;
+            m[0] = if v > m[0] { v } else { m[0] };
+        }
+        let m2 = m.iter().fold(0.0f64, |a, &b| if b > a { b } else { a });
         m2.sqrt()
     }
 
     /// Whether every stored population is finite.
+    ///
+    /// Run by run, each run's values folded without stopping at the first non-finite one, so
+    /// that the compiler vectorises the test: value by value, with a branch each, one check of
+    /// a 200² f64 grid took 174 µs, a third of a µs per step at one sample every 480 steps,
+    /// which the bare box of `bench coupled` does not pay; folded, 84–100 µs, about the time
+    /// to read its 2.9 MB (compiled for AVX2 it was no faster; twenty-first session).
     pub fn all_finite(&self) -> bool {
-        self.runs().all(|r| r.iter().all(|v| v.is_finite()))
+        self.runs().all(|r| r.iter().fold(true, |ok, v| ok & v.is_finite()))
     }
 }
 
@@ -914,8 +990,8 @@ struct PrefillRow<'a, T> {
 /// The memo entries of the chunks (first, last) of a row: `pre_collision`, `moments`,
 /// `total_force` and `macroscopic` written out, the same operations in the same order as
 /// `Fluid::velocity_memo`, so the same bits. Compiled for AVX2 and, for f64, AVX-512 too
-/// (below): in the baseline instruction set it ran two lanes wide, and it was 4 % of a coupled
-/// f32 step (docs/performance.md).
+/// (inlined into `Fluid::prefill_forced_avx512` and the like): in the baseline instruction
+/// set it ran two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
 #[inline(always)]
 fn prefill_row<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
     // Rows away from the walls skip the nine additions of zero, as `Fluid::pre_collision`
@@ -979,18 +1055,6 @@ fn prefill_chunk<T: Real, const WALL: bool>(
         let rho = 1.0 + drho;
         memo[k] = (p.stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
     }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl")]
-unsafe fn prefill_row_avx512<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
-    prefill_row(p, chunks, memo)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn prefill_row_avx2<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
-    prefill_row(p, chunks, memo)
 }
 
 /// Hands out the destination runs of one slot of a population buffer: the 9 runs of a slot
@@ -1235,6 +1299,58 @@ mod tests {
         assert_eq!((t.population_bytes(), t.in_place()), (2 * one, false));
         t.step();
         assert!(f.all_finite() && r.all_finite() && t.all_finite());
+    }
+
+    /// `all_finite` finds a single NaN or infinite population wherever it lies (every
+    /// direction, both wall rows, the first and last column, f64 and f32), and passes a
+    /// finite state; `max_speed_memo` equals the largest `macroscopic` speed to the bit, also
+    /// for a grid whose node count is no multiple of its four running maxima.
+    #[test]
+    fn all_finite_finds_any_non_finite_population_and_the_max_speed_is_the_scalar_one() {
+        fn check<T: Real>(nx: usize, ny: usize) {
+            let mut f = Fluid::<T>::new(FluidConfig::test_channel(nx, ny, 0.05, 1)).unwrap();
+            f.init_shear();
+            for _ in 0..3 {
+                f.step();
+            }
+            assert!(f.all_finite());
+            let g = f.grid();
+            let mut scalar = 0.0f64;
+            for y in 0..g.ny {
+                for x in 0..g.nx {
+                    let (_, ux, uy) = f.macroscopic(x, y);
+                    scalar = scalar.max((ux * ux + uy * uy).sqrt());
+                }
+            }
+            assert!(scalar > 0.0);
+            assert_eq!(f.max_speed_memo().to_bits(), scalar.to_bits());
+            let good = f.populations();
+            let steps = f.steps;
+            for (k, bad) in [(0, f64::NAN), (good.len() - 1, f64::INFINITY), (good.len() / 2 + 7, f64::NEG_INFINITY)] {
+                for q in [k, (k + 5 * g.nx) % good.len()] {
+                    let mut p = good.clone();
+                    p[q] = T::from_f64(bad);
+                    f.set_populations(&p, steps);
+                    assert!(!f.all_finite(), "{bad} at {q} of {} ({}×{})", p.len(), nx, ny);
+                }
+            }
+            f.set_populations(&good, steps);
+            assert!(f.all_finite());
+            // The fastest node last in the memo (the remainder of the four maxima when the
+            // node count is no multiple of four): a +x population pulled into (nx − 1, ny − 1).
+            let q = (0..Q).find(|&q| CX[q] == 1 && CY[q] == 0).unwrap();
+            let mut p = good.clone();
+            let at = ((ny - 1) * Q + q) * nx + nx - 2;
+            p[at] = T::from_f64(p[at].to_f64() + 0.3);
+            f.set_populations(&p, steps);
+            let (_, ux, uy) = f.macroscopic(nx - 1, ny - 1);
+            let fastest = (ux * ux + uy * uy).sqrt();
+            assert!(fastest > 2.0 * scalar);
+            assert_eq!(f.max_speed_memo().to_bits(), fastest.to_bits());
+        }
+        check::<f64>(13, 7);
+        check::<f32>(13, 7);
+        check::<f64>(16, 9);
     }
 
     /// `prefill_velocity` fills the velocity memo in chunks of eight nodes, vectorised, adding
