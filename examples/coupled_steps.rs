@@ -3,7 +3,7 @@
 //! --branch-sim=yes target/release/examples/coupled_steps 1500`): repeatable where timings on
 //! this shared host are not. With `box`, the bare periodic box of `bench kernel` instead.
 //!
-//! cargo run --release --example coupled_steps -- [STEPS] [box]
+//! cargo run --release --example coupled_steps -- [STEPS] [box]   (or `sample`: the per-sample checks)
 use rheosweep::bench::kernel::periodic_box;
 use vesicle_lbm::simulation::suspension_config;
 use vesicle_lbm::{placement, Params, Suspension};
@@ -37,8 +37,8 @@ fn main() {
     println!("coupled {} steps, wall stress sum {sum:e}, pos0 {:?}", steps, s.membranes()[0].pos[0]);
 }
 
-#[allow(dead_code)]
-pub fn sample_costs() {
+/// The per-sample checks of a run (`Fluid::all_finite`, `Fluid::max_speed_memo`) on the box.
+fn sample_costs() {
     let params = Params { lambda: 8.0, ..Params::default() };
     let d = params.derive().expect("valid parameters");
     let mut f = periodic_box::<f64>(d.lx, d.ly, params.collision_kind(), 1).expect("box");
