@@ -432,8 +432,9 @@ impl<T: Real> Fluid<T> {
     /// apart are joined).
     pub fn prefill_forced(&mut self) {
         // One call of the instruction set's function for all rows, not one per row: per row
-        // the call passed its sources in a struct that the callee spilled again, and the
-        // set-up cost about as much as a third of the computing (twenty-first session).
+        // the call passed its sources in a struct that the callee copied to its stack, and
+        // the spans' set-up took about a third of the chunks' time. One call: 2.92–3.05
+        // against 3.00–3.09 µs per step in alternating runs (twenty-first session).
         match self.path {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
