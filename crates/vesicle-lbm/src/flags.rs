@@ -37,19 +37,21 @@ impl FlagFiller {
         }
     }
 
-    /// Clears the previously flagged rows and flags the insides of `membranes`. Returns the
-    /// number of flagged nodes (0 means the uniform-τ path can run).
+    /// Clears the previously flagged rows and flags the insides of `membranes`. Returns whether
+    /// any node is flagged (if none, the uniform-τ path can run). It returned how many: the
+    /// count, byte by byte, was a quarter of the refill (1.25–1.30 against 0.94–0.96 µs per
+    /// step at R0 = 20, twenty-first session), and only "none" was ever used.
     ///
     /// One pass over a polygon's edges collects the crossings of every row at once (an edge
     /// from y_a to y_b crosses the rows j with min ≤ j < max, which is the half-open rule
     /// (y_a > j) ≠ (y_b > j)); grouped by row (a counting sort) and sorted by x within it,
     /// they pair up row by row. Testing every edge against every row was O(edges × rows),
     /// 12 % of a crowded step.
-    pub fn refill(&mut self, membranes: &[Membrane], grid: &Grid, inside: &mut [u8]) -> usize {
+    pub fn refill(&mut self, membranes: &[Membrane], grid: &Grid, inside: &mut [u8]) -> bool {
         if let Some((lo, hi)) = self.rows.take() {
             inside[grid.cell(0, lo)..grid.cell(0, hi) + grid.nx].fill(0);
         }
-        let mut count = 0;
+        let mut any = false;
         let mut rows: Option<(usize, usize)> = None;
         let ny = grid.ny as i64;
         for m in membranes {
@@ -107,11 +109,11 @@ impl FlagFiller {
                     continue;
                 }
                 sort_by_x(group);
-                count += fill_row(group, j0 + r, grid, inside);
+                any |= fill_row(group, j0 + r, grid, inside);
             }
         }
         self.rows = rows;
-        count
+        any
     }
 
     /// First and last row of the last refill's crossings (every flagged node lies in them).
@@ -137,24 +139,23 @@ fn sort_by_x(group: &mut [(usize, f64)]) {
 }
 
 /// Flags the nodes between the crossings of row `j` taken in pairs (x_a ≤ i < x_b: i from
-/// ⌈x_a⌉ to ⌈x_b⌉ − 1, wrapped in x), and returns how many were not flagged before.
-fn fill_row(crossings: &[(usize, f64)], j: usize, grid: &Grid, inside: &mut [u8]) -> usize {
+/// ⌈x_a⌉ to ⌈x_b⌉ − 1, wrapped in x), and returns whether it flagged any.
+fn fill_row(crossings: &[(usize, f64)], j: usize, grid: &Grid, inside: &mut [u8]) -> bool {
     let row = &mut inside[grid.cell(0, j)..grid.cell(0, j) + grid.nx];
     let nx = grid.nx as i64;
-    let mut count = 0;
+    let mut any = false;
     for pair in crossings.chunks_exact(2) {
         let (mut i, i1) = (ceil_i64(pair[0].1), ceil_i64(pair[1].1));
         // In runs that do not cross the periodic seam.
         while i < i1 {
             let w = grid.wrap_x(i);
             let len = (i1 - i).min(nx - w as i64) as usize;
-            let run = &mut row[w..w + len];
-            count += run.iter().filter(|&&v| v == 0).count();
-            run.fill(1);
+            row[w..w + len].fill(1);
+            any = true;
             i += len as i64;
         }
     }
-    count
+    any
 }
 
 /// Reference: the even–odd crossing test for one point against one polygon (brute force).
@@ -274,12 +275,18 @@ mod tests {
         let mut filler = FlagFiller::new(8);
         let mut inside = vec![0u8; grid.cells()];
         // Overlapping squares: the overlap stays inside (global parity would clear it).
-        let n = filler.refill(&[sq(5.2, 5.2), sq(10.2, 10.2)], &grid, &mut inside);
-        assert_eq!(n, 100 + 100 - 25);
+        assert!(filler.refill(&[sq(5.2, 5.2), sq(10.2, 10.2)], &grid, &mut inside));
+        assert_eq!(inside.iter().map(|&v| v as usize).sum::<usize>(), 100 + 100 - 25);
         assert_eq!(inside[grid.cell(12, 12)], 1);
         // Move far away: old flags are gone.
-        let n = filler.refill(&[sq(25.2, 25.2)], &grid, &mut inside);
-        assert_eq!(n, 100);
+        assert!(filler.refill(&[sq(25.2, 25.2)], &grid, &mut inside));
         assert_eq!(inside.iter().map(|&v| v as usize).sum::<usize>(), 100);
+        // A square between two rows flags nothing, and says so (the uniform-τ path runs).
+        assert!(!filler.refill(
+            &[Membrane::from_nodes(vec![[5.2, 5.2], [9.7, 5.2], [9.7, 5.8], [5.2, 5.8]])],
+            &grid,
+            &mut inside
+        ));
+        assert_eq!(inside.iter().map(|&v| v as usize).sum::<usize>(), 0);
     }
 }

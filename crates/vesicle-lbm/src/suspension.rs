@@ -95,8 +95,8 @@ impl<T: Real> Suspension<T> {
     fn refill_flags(&mut self) {
         if self.contrast() {
             let grid = self.fluid.grid();
-            let n = self.filler.refill(&self.membranes, &grid, self.fluid.inside_mut());
-            self.fluid.set_inside_rows(if n > 0 { self.filler.rows() } else { None });
+            let any = self.filler.refill(&self.membranes, &grid, self.fluid.inside_mut());
+            self.fluid.set_inside_rows(if any { self.filler.rows() } else { None });
         }
     }
 
