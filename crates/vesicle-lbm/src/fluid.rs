@@ -141,6 +141,8 @@ pub struct Fluid<T: Real> {
     /// Memo entries a full 4 × 4 interpolation stencil found stale and computed on demand
     /// (`prefill_misses`).
     prefill_misses: u64,
+    /// Set by `step_prefilled` for its sweep: prefill the forced rows inside it.
+    prefill_in_sweep: bool,
 }
 
 impl<T: Real> Fluid<T> {
@@ -198,6 +200,7 @@ impl<T: Real> Fluid<T> {
             path: KernelPath::detect(),
             steps: 0,
             prefill_misses: 0,
+            prefill_in_sweep: false,
         };
         fluid.ensure_second_buffer();
         Ok(fluid)
@@ -464,33 +467,37 @@ impl<T: Real> Fluid<T> {
     #[inline(always)]
     fn prefill_forced_in(&mut self) {
         for y in 0..self.grid.ny {
-            if !self.force.active[y] {
-                continue;
+            if self.force.active[y] {
+                let (spans, count) = forced_spans(&self.force, y, self.grid.nx);
+                self.prefill_spans_in(y, &spans[..count]);
             }
-            // The runs of one row are few (two or three): gathered first, so that the force
-            // field is not borrowed while the memo is written. As spans [a, b).
-            let mut spans = [(0usize, 0usize); 8];
-            let mut count = 0;
-            let mut overflow = false;
-            self.force.written_runs(y, |a, len| {
-                if count > 0 && a <= spans[count - 1].1 + crate::forcing::BLOCK {
-                    // One unwritten block between two runs: computing its nodes costs less
-                    // than another run (cachegrind, eleventh session).
-                    spans[count - 1].1 = a + len;
-                } else if count < spans.len() {
-                    spans[count] = (a, a + len);
-                    count += 1;
-                } else {
-                    overflow = true;
-                }
-            });
-            if overflow {
-                // A crowded row: more runs than the array holds; the last span then reaches
-                // the end of the row (a few nodes more than needed, the same values).
-                spans[count - 1].1 = self.grid.nx;
-            }
-            self.prefill_spans_in(y, &spans[..count]);
         }
+    }
+
+    /// One step (`step`) and then `prefill_forced`, with the same memo entries: where the
+    /// sweep runs in place, each forced row but the first and the last is prefilled inside
+    /// the sweep, as soon as the rows it reads are written (row y − 1 after row y), while
+    /// they are still in the near caches; the first and the last row after it (in a periodic
+    /// box they read each other). Measured with phase timers, alternating in one binary
+    /// (twenty-first session): the coupled step 79.4 against 80.5 µs (five pairs) and 83.7
+    /// against 84.3 µs (four); the interpolation then finds the memo farther away (1.62–1.65
+    /// against 1.37–1.39 µs), and prefetching the memo back before it gained nothing.
+    pub fn step_prefilled(&mut self) -> WallStress {
+        if !self.sweeps_in_place() {
+            let stress = self.step();
+            self.prefill_forced();
+            return stress;
+        }
+        self.prefill_in_sweep = true;
+        let stress = self.step();
+        self.prefill_in_sweep = false;
+        for y in [0, self.grid.ny - 1] {
+            if self.force.active[y] {
+                let (spans, count) = forced_spans(&self.force, y, self.grid.nx);
+                self.prefill_spans(y, &spans[..count]);
+            }
+        }
+        stress
     }
 
     /// `prefill_velocity` over the column spans [a, b) of row y (ascending, disjoint, within
@@ -533,63 +540,16 @@ impl<T: Real> Fluid<T> {
     /// [`prefill_spans`](Self::prefill_spans) in the caller's instruction set.
     #[inline(always)]
     fn prefill_spans_in(&mut self, y: usize, spans: &[(usize, usize)]) {
-        let nx = self.grid.nx;
-        // Edge columns wrap their reads: the scalar path.
-        for &(a, b) in spans {
-            if a == 0 {
-                self.velocity_memo(0, y);
-            }
-            if b == nx {
-                self.velocity_memo(nx - 1, y);
-            }
-        }
-        if nx < PREFILL_CHUNK + 2 {
-            // Fewer interior columns than a chunk: node by node.
-            for &(a, b) in spans {
-                for x in a.max(1)..b.min(nx - 1) {
-                    self.velocity_memo(x, y);
-                }
-            }
-            return;
-        }
-        // Chunk starts (first, last), as interior indices i = x − 1: chunks at first,
-        // first + CHUNK, … and last, which ends at the span's end.
-        let mut chunks = [(0usize, 0usize); 8];
-        assert!(spans.len() <= chunks.len(), "at most eight spans per row");
-        let mut count = 0;
-        for &(a, b) in spans {
-            let (lo, hi) = (a.max(1), b.min(nx - 1));
-            if hi <= lo {
-                continue;
-            }
-            let first = lo.min(nx - 1 - PREFILL_CHUNK);
-            let last = hi.saturating_sub(PREFILL_CHUNK).max(first);
-            chunks[count] = (first - 1, last - 1);
-            count += 1;
-        }
-        let links = &self.links[y];
-        let n = nx - 2;
-        let mut src: [&[T]; Q] = [&[]; Q];
-        let mut adds = [0.0; Q];
-        for q in 0..Q {
-            // Direction q of node x reads column x − dx of run (src_y, src_q): contiguous for
-            // the interior columns, whose reads never wrap. Index i is column 1 + i.
-            let l = links[q];
-            let start = self.ring.idx(&self.grid, l.src_q, 1, self.ring.slot(l.src_y)) as isize - l.dx as isize;
-            src[q] = &self.f[start as usize..][..n];
-            adds[q] = T::from_f64(l.add).to_f64();
-        }
-        let c = self.grid.cell(1, y);
-        let row = PrefillRow {
-            src,
-            adds,
-            fx: &self.force.fx[c..c + n],
-            fy: &self.force.fy[c..c + n],
+        let parts = PrefillParts {
+            f: &self.f,
+            ring: self.ring,
+            grid: self.grid,
+            links: &self.links,
+            force: &self.force,
             body: self.cfg.lat_body_force,
             stamp: self.steps,
         };
-        let memo = &mut self.vel_memo[c..c + n];
-        prefill_row(&row, &chunks[..count], memo);
+        prefill_spans_with(&parts, &mut self.vel_memo, y, spans);
     }
 
     /// Post-collision populations (shifted) in the canonical layout `Grid::idx`, whatever
@@ -791,8 +751,16 @@ impl<T: Real> Fluid<T> {
             row_momentum,
             pool,
             path,
+            vel_memo,
+            steps,
+            prefill_in_sweep,
             ..
         } = self;
+        let prefill = prefill_in_sweep.then(|| SweepPrefill {
+            memo: &mut vel_memo[..],
+            body: cfg.lat_body_force,
+            stamp: *steps + 1,
+        });
         (
             SweepContext {
                 grid: *grid,
@@ -806,7 +774,7 @@ impl<T: Real> Fluid<T> {
                 body: (T::from_f64(cfg.lat_body_force[0]), T::from_f64(cfg.lat_body_force[1])),
                 has_body: cfg.lat_body_force != [0.0, 0.0],
             },
-            SweepBuffers { f, f_next, ring, row_copies, seam_runs, row_momentum, pool: pool.as_ref() },
+            SweepBuffers { f, f_next, ring, row_copies, seam_runs, row_momentum, pool: pool.as_ref(), prefill },
         )
     }
 
@@ -973,6 +941,162 @@ fn pre_collision_state(n: &NodeInit, tau: f64) -> [f64; Q] {
     })
 }
 
+/// The column spans [a, b) of the velocity prefill in row y: the runs of written force
+/// blocks (`ForceField::written_runs`), runs one block apart joined (computing that block's
+/// nodes costs less than another run: cachegrind, eleventh session); with more runs than
+/// eight, the last span reaches the end of the row (a few nodes more, the same values).
+fn forced_spans<T: Real>(force: &ForceField<T>, y: usize, nx: usize) -> ([(usize, usize); 8], usize) {
+    let mut spans = [(0usize, 0usize); 8];
+    let mut count = 0;
+    let mut overflow = false;
+    force.written_runs(y, |a, len| {
+        if count > 0 && a <= spans[count - 1].1 + crate::forcing::BLOCK {
+            spans[count - 1].1 = a + len;
+        } else if count < spans.len() {
+            spans[count] = (a, a + len);
+            count += 1;
+        } else {
+            overflow = true;
+        }
+    });
+    if overflow {
+        spans[count - 1].1 = nx;
+    }
+    (spans, count)
+}
+
+/// What the velocity prefill reads: the populations (`f`, rows where `ring` says), the links
+/// and the force, and the stamp it writes. Borrowed from a `Fluid`, or inside its sweep
+/// (`sweep_in_place`), with the ring the sweep will leave.
+struct PrefillParts<'a, T> {
+    f: &'a [T],
+    ring: RowRing,
+    grid: Grid,
+    links: &'a [[Link; Q]],
+    force: &'a ForceField<T>,
+    body: [f64; 2],
+    stamp: u64,
+}
+
+/// `Fluid::macroscopic`'s velocity of node (x, y) from `p`: the same operations in the same
+/// order (`Fluid::pre_collision`, `moments`, the total force), so the same bits.
+fn node_velocity<T: Real>(p: &PrefillParts<'_, T>, x: usize, y: usize) -> (f64, f64) {
+    let links = &p.links[y];
+    let wall = links.iter().any(|l| l.add != 0.0);
+    let mut h = [0.0; Q];
+    for q in 0..Q {
+        let l = links[q];
+        let xs = p.grid.wrap_x_near(x as i64 - l.dx as i64);
+        let v = p.f[p.ring.idx(&p.grid, l.src_q, xs, p.ring.slot(l.src_y))].to_f64();
+        h[q] = if wall { v + T::from_f64(l.add).to_f64() } else { v };
+    }
+    let (drho, jx, jy) = moments(&h);
+    let (fx, fy) = p.force.get(x, y);
+    let (fx, fy) = (fx + p.body[0], fy + p.body[1]);
+    let rho = 1.0 + drho;
+    ((jx + 0.5 * fx) / rho, (jy + 0.5 * fy) / rho)
+}
+
+/// `Fluid::prefill_spans` on its parts: the edge columns and rows narrower than a chunk node
+/// by node (`node_velocity`), the rest in chunks (`prefill_row`).
+#[inline(always)]
+fn prefill_spans_with<T: Real>(
+    p: &PrefillParts<'_, T>,
+    vel_memo: &mut [(u64, f64, f64)],
+    y: usize,
+    spans: &[(usize, usize)],
+) {
+    let nx = p.grid.nx;
+    let one = |memo: &mut [(u64, f64, f64)], x: usize| {
+        let c = p.grid.cell(x, y);
+        if memo[c].0 != p.stamp {
+            let (ux, uy) = node_velocity(p, x, y);
+            memo[c] = (p.stamp, ux, uy);
+        }
+    };
+    // Edge columns wrap their reads: the scalar path.
+    for &(a, b) in spans {
+        if a == 0 {
+            one(vel_memo, 0);
+        }
+        if b == nx {
+            one(vel_memo, nx - 1);
+        }
+    }
+    if nx < PREFILL_CHUNK + 2 {
+        // Fewer interior columns than a chunk: node by node.
+        for &(a, b) in spans {
+            for x in a.max(1)..b.min(nx - 1) {
+                one(vel_memo, x);
+            }
+        }
+        return;
+    }
+    // Chunk starts (first, last), as interior indices i = x − 1: chunks at first,
+    // first + CHUNK, … and last, which ends at the span's end.
+    let mut chunks = [(0usize, 0usize); 8];
+    assert!(spans.len() <= chunks.len(), "at most eight spans per row");
+    let mut count = 0;
+    for &(a, b) in spans {
+        let (lo, hi) = (a.max(1), b.min(nx - 1));
+        if hi <= lo {
+            continue;
+        }
+        let first = lo.min(nx - 1 - PREFILL_CHUNK);
+        let last = hi.saturating_sub(PREFILL_CHUNK).max(first);
+        chunks[count] = (first - 1, last - 1);
+        count += 1;
+    }
+    let links = &p.links[y];
+    let n = nx - 2;
+    let mut src: [&[T]; Q] = [&[]; Q];
+    let mut adds = [0.0; Q];
+    for q in 0..Q {
+        // Direction q of node x reads column x − dx of run (src_y, src_q): contiguous for
+        // the interior columns, whose reads never wrap. Index i is column 1 + i.
+        let l = links[q];
+        let start = p.ring.idx(&p.grid, l.src_q, 1, p.ring.slot(l.src_y)) as isize - l.dx as isize;
+        src[q] = &p.f[start as usize..][..n];
+        adds[q] = T::from_f64(l.add).to_f64();
+    }
+    let c = p.grid.cell(1, y);
+    let row =
+        PrefillRow { src, adds, fx: &p.force.fx[c..c + n], fy: &p.force.fy[c..c + n], body: p.body, stamp: p.stamp };
+    prefill_row(&row, &chunks[..count], &mut vel_memo[c..c + n]);
+}
+
+/// [`prefill_spans_with`] in the widest instruction set of `path` (as `Fluid::prefill_spans`
+/// picks it), for the prefill inside the sweep.
+fn prefill_spans_dispatch<T: Real>(
+    path: KernelPath,
+    p: &PrefillParts<'_, T>,
+    vel_memo: &mut [(u64, f64, f64)],
+    y: usize,
+    spans: &[(usize, usize)],
+) {
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn avx512<T: Real>(p: &PrefillParts<'_, T>, m: &mut [(u64, f64, f64)], y: usize, s: &[(usize, usize)]) {
+        prefill_spans_with(p, m, y, s)
+    }
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn avx2<T: Real>(p: &PrefillParts<'_, T>, m: &mut [(u64, f64, f64)], y: usize, s: &[(usize, usize)]) {
+        prefill_spans_with(p, m, y, s)
+    }
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
+        KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { avx512(p, vel_memo, y, spans) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2 is checked here (a cached flag).
+        KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
+            avx2(p, vel_memo, y, spans)
+        },
+        _ => prefill_spans_with(p, vel_memo, y, spans),
+    }
+}
+
 /// Nodes per chunk of the velocity prefill: one AVX-512 vector of f64 (two of AVX2).
 const PREFILL_CHUNK: usize = 8;
 
@@ -1125,6 +1249,16 @@ struct SweepBuffers<'a, T: Real> {
     seam_runs: &'a [bool; Q],
     row_momentum: &'a mut [f64],
     pool: Option<&'a rayon::ThreadPool>,
+    /// Set when the in-place sweep prefills the forced rows (`Fluid::step_prefilled`).
+    prefill: Option<SweepPrefill<'a>>,
+}
+
+/// What the in-place sweep's prefill writes: the velocity memo, with the stamp of the step
+/// being taken, and the body force it adds.
+struct SweepPrefill<'a> {
+    memo: &'a mut [(u64, f64, f64)],
+    body: [f64; 2],
+    stamp: u64,
 }
 
 impl<T: Real> SweepContext<'_, T> {
@@ -1218,29 +1352,60 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
     let first = &*first;
     assert_eq!(f.len(), ring.buffer_len());
     let base = f.as_mut_ptr();
-    let mut out: RowOut<'_, T> = Default::default();
+    let len = f.len();
+    // The ring as the sweep leaves it: the new row y in `slot_of_new(y)`.
+    let mut new_ring = ring;
+    new_ring.advance();
+    let mut prefill = bufs.prefill;
     for y in 0..ny {
         let d = ring.slot_of_new(y);
         assert!(d < ring.slots);
-        for (q, o) in out.iter_mut().enumerate() {
-            // SAFETY: run q of slot d is inside `f` (d < slots); the source runs below are
-            // other slots (asserted), so `out` aliases none of them. Raw pointers rather than
-            // `split_at_mut` and a branch per run: the row set-up was 3 % of a coupled f32 step.
-            *o = unsafe { std::slice::from_raw_parts_mut(base.add(ring.idx(&g, q, 0, d)), nx) };
+        // The row's destination runs live in this block only: the prefill below reads them.
+        {
+            let mut out: RowOut<'_, T> = Default::default();
+            for (q, o) in out.iter_mut().enumerate() {
+                // SAFETY: run q of slot d is inside `f` (d < slots); the source runs below are
+                // other slots (asserted), so `out` aliases none of them. Raw pointers rather than
+                // `split_at_mut` and a branch per run: the row set-up was 3 % of a coupled f32 step.
+                *o = unsafe { std::slice::from_raw_parts_mut(base.add(ring.idx(&g, q, 0, d)), nx) };
+            }
+            let mut inp = ctx.row_inputs(y, &first[..0]);
+            for (run, l) in inp.runs.iter_mut().zip(&ctx.links[y]) {
+                *run = if l.src_y + RowRing::SPARE <= y {
+                    // Row 0 for the last row of a periodic box: its slot holds the new row 2.
+                    &first[l.src_q * nx..(l.src_q + 1) * nx]
+                } else {
+                    let s = ring.slot(l.src_y);
+                    assert!(s != d && s < ring.slots, "a row still to be read is never overwritten");
+                    // SAFETY: run src_q of slot s lies inside `f` and outside slot d.
+                    unsafe { std::slice::from_raw_parts(base.add(ring.idx(&g, l.src_q, 0, s)), nx) }
+                };
+            }
+            bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, &inp, &mut out);
         }
-        let mut inp = ctx.row_inputs(y, &first[..0]);
-        for (run, l) in inp.runs.iter_mut().zip(&ctx.links[y]) {
-            *run = if l.src_y + RowRing::SPARE <= y {
-                // Row 0 for the last row of a periodic box: its slot holds the new row 2.
-                &first[l.src_q * nx..(l.src_q + 1) * nx]
-            } else {
-                let s = ring.slot(l.src_y);
-                assert!(s != d && s < ring.slots, "a row still to be read is never overwritten");
-                // SAFETY: run src_q of slot s lies inside `f` and outside slot d.
-                unsafe { std::slice::from_raw_parts(base.add(ring.idx(&g, l.src_q, 0, s)), nx) }
-            };
+        // Row r = y − 1 reads the new rows r − 1, r and r + 1 = y, all written now and none
+        // overwritten later in this sweep (each new row takes the slot of an old one). The
+        // first and the last row are left to the caller (in a periodic box they read each
+        // other).
+        if let (Some(SweepPrefill { memo, body, stamp }), true) = (prefill.as_mut(), y >= 2) {
+            let r = y - 1;
+            if ctx.force.active[r] {
+                // SAFETY: no mutable borrow of `f` is alive here (`out` was dropped, the
+                // source runs are shared), and this shared one ends with the call.
+                let f = unsafe { std::slice::from_raw_parts(base as *const T, len) };
+                let parts = PrefillParts {
+                    f,
+                    ring: new_ring,
+                    grid: g,
+                    links: ctx.links,
+                    force: ctx.force,
+                    body: *body,
+                    stamp: *stamp,
+                };
+                let (spans, count) = forced_spans(ctx.force, r, nx);
+                prefill_spans_dispatch(ctx.path, &parts, memo, r, &spans[..count]);
+            }
         }
-        bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, &inp, &mut out);
     }
     bufs.ring.advance();
 }
@@ -1300,6 +1465,65 @@ mod tests {
         assert_eq!((t.population_bytes(), t.in_place()), (2 * one, false));
         t.step();
         assert!(f.all_finite() && r.all_finite() && t.all_finite());
+    }
+
+    /// `step_prefilled` (the forced rows prefilled inside the sweep, the first and last row
+    /// after it) leaves the same populations and the same memo entries, bit for bit and stamp
+    /// for stamp, as `step` and then `prefill_forced`: forces written in blocks on every row
+    /// (so also rows 0, 1, ny − 2 and ny − 1, and across the x seam), in a moving-wall
+    /// channel and a periodic box, f64 and f32, on the detected and the portable path, over
+    /// several steps.
+    #[test]
+    fn the_prefill_inside_the_sweep_equals_the_prefill_after_it() {
+        fn check<T: Real>(boundary: Boundary, path: KernelPath) {
+            let cfg = FluidConfig { boundary, ..FluidConfig::test_channel(37, 11, 0.04, 1) };
+            let make = || {
+                let mut f = Fluid::<T>::new(cfg).unwrap();
+                f.set_kernel_path(path).unwrap();
+                f.init_shear();
+                f
+            };
+            let (mut a, mut b) = (make(), make());
+            assert!(a.sweeps_in_place() || path == KernelPath::Reference);
+            for step in 0..4usize {
+                for f in [&mut a, &mut b] {
+                    let field = f.force_mut();
+                    field.clear();
+                    for y in 0..11 {
+                        // Two runs per row, one of them across the seam in x, moving per step.
+                        for x in [(3 * y + step) % 37, (3 * y + step + 17) % 37, 36, 0] {
+                            field.add(x, y, 1e-4 * (x as f64 - 18.0), -2e-4 * (y as f64 - 5.0));
+                        }
+                    }
+                }
+                let sa = a.step_prefilled();
+                let sb = b.step();
+                b.prefill_forced();
+                assert_eq!((sa.bottom.to_bits(), sa.top.to_bits()), (sb.bottom.to_bits(), sb.top.to_bits()));
+                assert!(a
+                    .populations()
+                    .iter()
+                    .zip(b.populations())
+                    .all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits()));
+                let stamped = a.vel_memo.iter().filter(|e| e.0 == a.steps).count();
+                assert!(stamped > 11 * 8, "step {step}: {stamped} nodes prefilled");
+                for (c, (ea, eb)) in a.vel_memo.iter().zip(&b.vel_memo).enumerate() {
+                    assert_eq!(
+                        (ea.0, ea.1.to_bits(), ea.2.to_bits()),
+                        (eb.0, eb.1.to_bits(), eb.2.to_bits()),
+                        "{} {:?} step {step}: node {c}",
+                        T::NAME,
+                        path
+                    );
+                }
+            }
+        }
+        for boundary in [Boundary::Channel { lat_u_wall: 0.04 }, Boundary::PeriodicBox] {
+            for path in [KernelPath::detect(), KernelPath::Portable] {
+                check::<f64>(boundary, path);
+                check::<f32>(boundary, path);
+            }
+        }
     }
 
     /// `all_finite` finds a single NaN or infinite population wherever it lies (every

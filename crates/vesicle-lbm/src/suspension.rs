@@ -152,14 +152,12 @@ impl<T: Real> Suspension<T> {
                 kept = rest;
             }
         }
-        // 3. collide and stream
-        let stress = self.fluid.step();
+        // 3. collide and stream; the fast path computes the post-stream velocity where the
+        // stencils reach (the blocks the spreading wrote), inside the sweep where it can
+        let stress =
+            if reference || self.membranes.is_empty() { self.fluid.step() } else { self.fluid.step_prefilled() };
         if !self.membranes.is_empty() {
-            // 4. interpolate the post-stream velocity and move; the fast path computes that
-            // velocity first where the stencils reach (the blocks the spreading wrote)
-            if !reference {
-                self.fluid.prefill_forced();
-            }
+            // 4. interpolate the post-stream velocity and move
             let fluid = &mut self.fluid;
             let mut kept = &self.stencils[..];
             for m in self.membranes.iter_mut() {
