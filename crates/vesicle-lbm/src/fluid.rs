@@ -434,42 +434,10 @@ impl<T: Real> Fluid<T> {
     /// vesicle's bounding box has 1600, in runs of whole four-node blocks (runs one block
     /// apart are joined).
     pub fn prefill_forced(&mut self) {
-        // One call of the instruction set's function for all rows, not one per row: per row
-        // the call passed its sources in a struct that the callee copied to its stack, and
-        // the spans' set-up took about a third of the chunks' time. One call: 2.92–3.05
-        // against 3.00–3.09 µs per step in alternating runs (twenty-first session).
-        match self.path {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
-            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { self.prefill_forced_avx512() },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: AVX2 is checked here (a cached flag).
-            KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
-                self.prefill_forced_avx2()
-            },
-            _ => self.prefill_forced_in(),
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512vl")]
-    unsafe fn prefill_forced_avx512(&mut self) {
-        self.prefill_forced_in()
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn prefill_forced_avx2(&mut self) {
-        self.prefill_forced_in()
-    }
-
-    /// `prefill_forced`'s rows, compiled into the caller's instruction set.
-    #[inline(always)]
-    fn prefill_forced_in(&mut self) {
         for y in 0..self.grid.ny {
             if self.force.active[y] {
                 let (spans, count) = forced_spans(&self.force, y, self.grid.nx);
-                self.prefill_spans_in(y, &spans[..count]);
+                self.prefill_spans(y, &spans[..count]);
             }
         }
     }
@@ -509,47 +477,11 @@ impl<T: Real> Fluid<T> {
     /// remainder node by node, the prefill of about 50 runs of 15 nodes per step took as long
     /// as 3 500 nodes in whole rows (nineteenth session, docs/performance.md).
     fn prefill_spans(&mut self, y: usize, spans: &[(usize, usize)]) {
-        match self.path {
-            // AVX-512 for f64 only: in one process (tenth session) it made the coupled f64 step
-            // 1.5–2 % faster than AVX2, but a coupled f32 step 1–7 % slower (the sixth session
-            // had found 6–10 % for f32, though it ran fewer instructions; docs/performance.md).
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
-            KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { self.prefill_spans_avx512(y, spans) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: AVX2 is checked here (a cached flag).
-            KernelPath::Avx512 | KernelPath::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
-                self.prefill_spans_avx2(y, spans)
-            },
-            _ => self.prefill_spans_in(y, spans),
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512vl")]
-    unsafe fn prefill_spans_avx512(&mut self, y: usize, spans: &[(usize, usize)]) {
-        self.prefill_spans_in(y, spans)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn prefill_spans_avx2(&mut self, y: usize, spans: &[(usize, usize)]) {
-        self.prefill_spans_in(y, spans)
-    }
-
-    /// [`prefill_spans`](Self::prefill_spans) in the caller's instruction set.
-    #[inline(always)]
-    fn prefill_spans_in(&mut self, y: usize, spans: &[(usize, usize)]) {
-        let parts = PrefillParts {
-            f: &self.f,
-            ring: self.ring,
-            grid: self.grid,
-            links: &self.links,
-            force: &self.force,
-            body: self.cfg.lat_body_force,
-            stamp: self.steps,
-        };
-        prefill_spans_with(&parts, &mut self.vel_memo, y, spans);
+        // The memo taken out while `parts` borrows the rest (a swap of the Vec's pointers,
+        // no allocation).
+        let mut memo = std::mem::take(&mut self.vel_memo);
+        prefill_spans_dispatch(self.path, &self.parts(), &mut memo, y, spans);
+        self.vel_memo = memo;
     }
 
     /// Post-collision populations (shifted) in the canonical layout `Grid::idx`, whatever
@@ -792,37 +724,30 @@ impl<T: Real> Fluid<T> {
     /// The pre-collision populations f(t+1) − w at node (x, y), gathered along the same links
     /// the kernel uses (f64).
     pub fn pre_collision(&self, x: usize, y: usize) -> [f64; Q] {
-        let g = self.grid;
-        // A plain loop with the near wrap (|dx| ≤ 1): the `from_fn` closure with a
-        // `rem_euclid` per direction was 8 % of a coupled step (IBM interpolation calls this
-        // for every stencil node).
-        let links = &self.links[y];
-        // Ladd's term in rows next to a moving wall only, as the kernel applies it (elsewhere
-        // adding its zeros changed at most the sign of a zero).
-        let wall = links.iter().any(|l| l.add != 0.0);
-        let mut h = [0.0; Q];
-        for q in 0..Q {
-            let l = links[q];
-            let xs = g.wrap_x_near(x as i64 - l.dx as i64);
-            let v = self.f[self.at(l.src_q, xs, l.src_y)].to_f64();
-            h[q] = if wall { v + T::from_f64(l.add).to_f64() } else { v };
-        }
-        h
+        self.parts().pre_collision(x, y)
     }
 
     /// Total force (field + body) at a node.
     fn total_force(&self, x: usize, y: usize) -> (f64, f64) {
-        let (fx, fy) = self.force.get(x, y);
-        (fx + self.cfg.lat_body_force[0], fy + self.cfg.lat_body_force[1])
+        self.parts().total_force(x, y)
     }
 
     /// (ρ, u_x, u_y) at a node, with the half-force velocity u = (Σ f c + F/2)/ρ.
     pub fn macroscopic(&self, x: usize, y: usize) -> (f64, f64, f64) {
-        let h = self.pre_collision(x, y);
-        let (drho, jx, jy) = moments(&h);
-        let (fx, fy) = self.total_force(x, y);
-        let rho = 1.0 + drho;
-        (rho, (jx + 0.5 * fx) / rho, (jy + 0.5 * fy) / rho)
+        self.parts().macroscopic(x, y)
+    }
+
+    /// What the node quantities and the velocity prefill read, borrowed from this fluid.
+    fn parts(&self) -> PrefillParts<'_, T> {
+        PrefillParts {
+            f: &self.f,
+            ring: self.ring,
+            grid: self.grid,
+            links: &self.links,
+            force: &self.force,
+            body: self.cfg.lat_body_force,
+            stamp: self.steps,
+        }
     }
 
     /// The deviatoric stress σ'_xy of row `y`, averaged over x (numerics.md §4b):
@@ -965,8 +890,9 @@ fn forced_spans<T: Real>(force: &ForceField<T>, y: usize, nx: usize) -> ([(usize
     (spans, count)
 }
 
-/// What the velocity prefill reads: the populations (`f`, rows where `ring` says), the links
-/// and the force, and the stamp it writes. Borrowed from a `Fluid`, or inside its sweep
+/// What the node quantities (`Fluid::macroscopic` and the like) and the velocity prefill
+/// read: the populations (`f`, rows where `ring` says), the links and the force, and the
+/// stamp the prefill writes. Borrowed from a `Fluid` (`Fluid::parts`), or inside its sweep
 /// (`sweep_in_place`), with the ring the sweep will leave.
 struct PrefillParts<'a, T> {
     f: &'a [T],
@@ -978,27 +904,44 @@ struct PrefillParts<'a, T> {
     stamp: u64,
 }
 
-/// `Fluid::macroscopic`'s velocity of node (x, y) from `p`: the same operations in the same
-/// order (`Fluid::pre_collision`, `moments`, the total force), so the same bits.
-fn node_velocity<T: Real>(p: &PrefillParts<'_, T>, x: usize, y: usize) -> (f64, f64) {
-    let links = &p.links[y];
-    let wall = links.iter().any(|l| l.add != 0.0);
-    let mut h = [0.0; Q];
-    for q in 0..Q {
-        let l = links[q];
-        let xs = p.grid.wrap_x_near(x as i64 - l.dx as i64);
-        let v = p.f[p.ring.idx(&p.grid, l.src_q, xs, p.ring.slot(l.src_y))].to_f64();
-        h[q] = if wall { v + T::from_f64(l.add).to_f64() } else { v };
+impl<T: Real> PrefillParts<'_, T> {
+    /// `Fluid::pre_collision`.
+    fn pre_collision(&self, x: usize, y: usize) -> [f64; Q] {
+        // A plain loop with the near wrap (|dx| ≤ 1): the `from_fn` closure with a
+        // `rem_euclid` per direction was 8 % of a coupled step (IBM interpolation calls this
+        // for every stencil node).
+        let links = &self.links[y];
+        // Ladd's term in rows next to a moving wall only, as the kernel applies it (elsewhere
+        // adding its zeros changed at most the sign of a zero).
+        let wall = links.iter().any(|l| l.add != 0.0);
+        let mut h = [0.0; Q];
+        for q in 0..Q {
+            let l = links[q];
+            let xs = self.grid.wrap_x_near(x as i64 - l.dx as i64);
+            let v = self.f[self.ring.idx(&self.grid, l.src_q, xs, self.ring.slot(l.src_y))].to_f64();
+            h[q] = if wall { v + T::from_f64(l.add).to_f64() } else { v };
+        }
+        h
     }
-    let (drho, jx, jy) = moments(&h);
-    let (fx, fy) = p.force.get(x, y);
-    let (fx, fy) = (fx + p.body[0], fy + p.body[1]);
-    let rho = 1.0 + drho;
-    ((jx + 0.5 * fx) / rho, (jy + 0.5 * fy) / rho)
+
+    /// `Fluid::total_force`.
+    fn total_force(&self, x: usize, y: usize) -> (f64, f64) {
+        let (fx, fy) = self.force.get(x, y);
+        (fx + self.body[0], fy + self.body[1])
+    }
+
+    /// `Fluid::macroscopic`.
+    fn macroscopic(&self, x: usize, y: usize) -> (f64, f64, f64) {
+        let h = self.pre_collision(x, y);
+        let (drho, jx, jy) = moments(&h);
+        let (fx, fy) = self.total_force(x, y);
+        let rho = 1.0 + drho;
+        (rho, (jx + 0.5 * fx) / rho, (jy + 0.5 * fy) / rho)
+    }
 }
 
 /// `Fluid::prefill_spans` on its parts: the edge columns and rows narrower than a chunk node
-/// by node (`node_velocity`), the rest in chunks (`prefill_row`).
+/// by node (`PrefillParts::macroscopic`), the rest in chunks (`prefill_row`).
 #[inline(always)]
 fn prefill_spans_with<T: Real>(
     p: &PrefillParts<'_, T>,
@@ -1010,7 +953,7 @@ fn prefill_spans_with<T: Real>(
     let one = |memo: &mut [(u64, f64, f64)], x: usize| {
         let c = p.grid.cell(x, y);
         if memo[c].0 != p.stamp {
-            let (ux, uy) = node_velocity(p, x, y);
+            let (_, ux, uy) = p.macroscopic(x, y);
             memo[c] = (p.stamp, ux, uy);
         }
     };
@@ -1065,8 +1008,8 @@ fn prefill_spans_with<T: Real>(
     prefill_row(&row, &chunks[..count], &mut vel_memo[c..c + n]);
 }
 
-/// [`prefill_spans_with`] in the widest instruction set of `path` (as `Fluid::prefill_spans`
-/// picks it), for the prefill inside the sweep.
+/// [`prefill_spans_with`] in the widest instruction set of `path` for the prefill: of
+/// `Fluid::prefill_spans` and of the one inside the sweep.
 fn prefill_spans_dispatch<T: Real>(
     path: KernelPath,
     p: &PrefillParts<'_, T>,
@@ -1085,6 +1028,9 @@ fn prefill_spans_dispatch<T: Real>(
         prefill_spans_with(p, m, y, s)
     }
     match path {
+        // AVX-512 for f64 only: in one process (tenth session) it made the coupled f64 step
+        // 1.5–2 % faster than AVX2, but a coupled f32 step 1–7 % slower (the sixth session
+        // had found 6–10 % for f32, though it ran fewer instructions; docs/performance.md).
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the AVX-512 path is only chosen where `KernelPath::supported` holds.
         KernelPath::Avx512 if std::mem::size_of::<T>() == 8 => unsafe { avx512(p, vel_memo, y, spans) },
@@ -1115,8 +1061,8 @@ struct PrefillRow<'a, T> {
 /// The memo entries of the chunks (first, last) of a row: `pre_collision`, `moments`,
 /// `total_force` and `macroscopic` written out, the same operations in the same order as
 /// `Fluid::velocity_memo`, so the same bits. Compiled for AVX2 and, for f64, AVX-512 too
-/// (inlined into `Fluid::prefill_forced_avx512` and the like): in the baseline instruction
-/// set it ran two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
+/// (inlined into `prefill_spans_dispatch`'s functions): in the baseline instruction set it
+/// ran two lanes wide, and it was 4 % of a coupled f32 step (docs/performance.md).
 #[inline(always)]
 fn prefill_row<T: Real>(p: &PrefillRow<'_, T>, chunks: &[(usize, usize)], memo: &mut [(u64, f64, f64)]) {
     // Rows away from the walls skip the nine additions of zero, as `Fluid::pre_collision`
