@@ -98,8 +98,9 @@ fn six_sigkills_at_random_moments_leave_every_job_succeeded_and_bit_identical() 
         &url,
         "/api/sweeps",
         // Long enough to outlast six kills with a margin: at strain 150 a fast host finished
-        // the sweep after four (CI, eleventh session).
-        &json!({"name": "kills", "base": tiny_base(300.0), "axes": {"lambda": [1.0, 4.0, 16.0]}}),
+        // the sweep after four (CI, eleventh session), and at 300 so did a faster one with a
+        // faster coupled step (about 800 MLUPS in f32, twenty-first session).
+        &json!({"name": "kills", "base": tiny_base(600.0), "axes": {"lambda": [1.0, 4.0, 16.0]}}),
     );
     assert_eq!(st, 201, "{v}");
     let sweep_id = v["id"].as_str().unwrap().to_string();
