@@ -23,6 +23,9 @@ pub struct FlagFiller {
     by_row: Vec<(usize, f64)>,
     ends: Vec<usize>,
     rows: Option<(usize, usize)>,
+    /// Per row of the grid, columns [lo, hi) holding every flag the last refill set in it
+    /// ((nx, 0): none; the whole row where a run crossed the periodic seam).
+    columns: Vec<(u32, u32)>,
 }
 
 impl FlagFiller {
@@ -34,6 +37,7 @@ impl FlagFiller {
             by_row: Vec::with_capacity(2 * max_nodes),
             ends: Vec::new(),
             rows: None,
+            columns: Vec::new(),
         }
     }
 
@@ -48,8 +52,13 @@ impl FlagFiller {
     /// they pair up row by row. Testing every edge against every row was O(edges × rows),
     /// 12 % of a crowded step.
     pub fn refill(&mut self, membranes: &[Membrane], grid: &Grid, inside: &mut [u8]) -> bool {
+        let none = (grid.nx as u32, 0);
+        if self.columns.len() != grid.ny {
+            self.columns = vec![none; grid.ny];
+        }
         if let Some((lo, hi)) = self.rows.take() {
             inside[grid.cell(0, lo)..grid.cell(0, hi) + grid.nx].fill(0);
+            self.columns[lo..=hi].fill(none);
         }
         let mut any = false;
         let mut rows: Option<(usize, usize)> = None;
@@ -109,7 +118,7 @@ impl FlagFiller {
                     continue;
                 }
                 sort_by_x(group);
-                any |= fill_row(group, j0 + r, grid, inside);
+                any |= fill_row(group, j0 + r, grid, inside, &mut self.columns[j0 + r]);
             }
         }
         self.rows = rows;
@@ -119,6 +128,14 @@ impl FlagFiller {
     /// First and last row of the last refill's crossings (every flagged node lies in them).
     pub fn rows(&self) -> Option<(usize, usize)> {
         self.rows
+    }
+
+    /// Per row, the columns [lo, hi) that hold every flag of the last refill in that row
+    /// ((nx, 0) where it set none; the whole row where a run crossed the periodic seam):
+    /// the kernel's flagged collision runs only there (`Fluid::set_inside_rows`). Empty
+    /// before the first refill.
+    pub fn columns(&self) -> &[(u32, u32)] {
+        &self.columns
     }
 }
 
@@ -139,8 +156,9 @@ fn sort_by_x(group: &mut [(usize, f64)]) {
 }
 
 /// Flags the nodes between the crossings of row `j` taken in pairs (x_a ≤ i < x_b: i from
-/// ⌈x_a⌉ to ⌈x_b⌉ − 1, wrapped in x), and returns whether it flagged any.
-fn fill_row(crossings: &[(usize, f64)], j: usize, grid: &Grid, inside: &mut [u8]) -> bool {
+/// ⌈x_a⌉ to ⌈x_b⌉ − 1, wrapped in x), widens `columns` to hold them, and returns whether it
+/// flagged any.
+fn fill_row(crossings: &[(usize, f64)], j: usize, grid: &Grid, inside: &mut [u8], columns: &mut (u32, u32)) -> bool {
     let row = &mut inside[grid.cell(0, j)..grid.cell(0, j) + grid.nx];
     let nx = grid.nx as i64;
     let mut any = false;
@@ -151,6 +169,7 @@ fn fill_row(crossings: &[(usize, f64)], j: usize, grid: &Grid, inside: &mut [u8]
             let w = grid.wrap_x(i);
             let len = (i1 - i).min(nx - w as i64) as usize;
             row[w..w + len].fill(1);
+            *columns = (columns.0.min(w as u32), columns.1.max((w + len) as u32));
             any = true;
             i += len as i64;
         }
@@ -188,6 +207,7 @@ mod tests {
         let mut filler = FlagFiller::new(200);
         let mut inside = vec![0u8; grid.cells()];
         let mut tested = 0;
+        let mut wrapped = (0, 0);
         for trial in 0..300 {
             let n = 40 + (rng.next() * 100.0) as usize;
             let mut ph: Vec<f64> = (0..n).map(|_| 2.0 * std::f64::consts::PI * rng.next()).collect();
@@ -216,15 +236,38 @@ mod tests {
                         .any(|s: i64| point_in_polygon([i as f64 + (s * grid.nx as i64) as f64, j as f64], &poly));
                     assert_eq!(inside[grid.cell(i, j)] != 0, expect, "trial {trial}: node ({i}, {j})");
                     // The fluid runs the flagged kernel only on the rows the filler reports.
+                    // and the flagged collision only on the columns it reports for the row.
                     if expect {
                         let (lo, hi) = filler.rows().expect("a flagged node, so flagged rows");
                         assert!((lo..=hi).contains(&j), "trial {trial}: row {j} outside {lo}..={hi}");
+                        let (a, b) = filler.columns()[j];
+                        assert!(
+                            (a as usize..b as usize).contains(&i),
+                            "trial {trial}: ({i}, {j}) outside columns {a}..{b}"
+                        );
                     }
                     tested += 1;
+                }
+                // The columns are the hull of the row's flags: they start and end on a flag,
+                // or span the whole row where the flags cross the seam.
+                let (a, b) = filler.columns()[j];
+                let row = &inside[grid.cell(0, j)..grid.cell(0, j) + grid.nx];
+                match row.iter().position(|&v| v != 0) {
+                    None => assert_eq!((a, b), (grid.nx as u32, 0), "trial {trial}: row {j} has no flag"),
+                    Some(first) if row[0] == 0 || row[grid.nx - 1] == 0 => {
+                        let last = row.iter().rposition(|&v| v != 0).expect("a flag");
+                        assert_eq!((a, b), (first as u32, last as u32 + 1), "trial {trial}: row {j}");
+                        wrapped.0 += 1;
+                    }
+                    Some(_) => {
+                        assert_eq!((a, b), (0, grid.nx as u32), "trial {trial}: row {j} crosses the seam");
+                        wrapped.1 += 1;
+                    }
                 }
             }
         }
         assert_eq!(tested, 300 * 3000);
+        assert!(wrapped.0 > 1000 && wrapped.1 > 100, "rows within the row and across the seam: {wrapped:?}");
     }
 
     /// A comb of 13 teeth: rows through the teeth cross it 26 times, more than the insertion

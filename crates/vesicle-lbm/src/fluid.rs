@@ -128,6 +128,10 @@ pub struct Fluid<T: Real> {
     /// First and last row holding any inside flag (None: no flag set). Rows outside this
     /// range take the uniform-τ kernel even when the contrast is on.
     inside_rows: Option<(usize, usize)>,
+    /// Per row in `inside_rows`, columns [lo, hi) holding every flag of the row, when
+    /// `inside_columns_known` (the filler's `FlagFiller::columns`); else not read.
+    inside_columns: Vec<(u32, u32)>,
+    inside_columns_known: bool,
     force: ForceField<T>,
     /// Post-stream velocities computed on demand this step (`velocity_memo`), stamped with the
     /// step count they belong to.
@@ -193,6 +197,8 @@ impl<T: Real> Fluid<T> {
             rates_in: Rates::new(cfg.collision, cfg.tau_in),
             inside: vec![0; grid.cells()],
             inside_rows: None,
+            inside_columns: vec![(0, grid.nx as u32); ny],
+            inside_columns_known: false,
             force: ForceField::new(grid),
             vel_memo: vec![(u64::MAX, 0.0, 0.0); grid.cells()],
             row_momentum: vec![0.0; ny],
@@ -278,6 +284,8 @@ impl<T: Real> Fluid<T> {
     /// Inside flags (1 = τ_in), indexed by `Grid::cell`, for the caller to refill.
     /// Call `flags_changed` afterwards.
     pub fn inside_mut(&mut self) -> &mut [u8] {
+        // The flags may change anywhere: the kernel no longer knows their columns.
+        self.inside_columns_known = false;
         &mut self.inside
     }
 
@@ -287,11 +295,17 @@ impl<T: Real> Fluid<T> {
     }
 
     /// Declares the rows that may hold inside flags (the filler knows them), without a scan:
-    /// the first and last such row, None when no flag is set. A range wider than the flagged
-    /// rows is allowed (those rows take the flagged kernel, which gives the same bits).
-    pub(crate) fn set_inside_rows(&mut self, rows: Option<(usize, usize)>) {
+    /// the first and last such row, None when no flag is set, and per row the columns
+    /// [lo, hi) that hold every flag of the row (`FlagFiller::columns`, indexed by row). A
+    /// range wider than the flagged rows or columns is allowed (those rows and packs take
+    /// the flagged collision, which gives the same bits); a narrower one is not.
+    pub(crate) fn set_inside_rows(&mut self, rows: Option<(usize, usize)>, columns: &[(u32, u32)]) {
         debug_assert!(rows.is_none_or(|(lo, hi)| lo <= hi && hi < self.grid.ny));
         self.inside_rows = rows;
+        if let Some((lo, hi)) = rows {
+            self.inside_columns[lo..=hi].copy_from_slice(&columns[lo..=hi]);
+        }
+        self.inside_columns_known = true;
     }
 
     /// Recomputes which rows need the flagged (two-viscosity) path.
@@ -679,6 +693,8 @@ impl<T: Real> Fluid<T> {
             rates_in,
             inside,
             inside_rows,
+            inside_columns,
+            inside_columns_known,
             force,
             row_momentum,
             pool,
@@ -700,6 +716,7 @@ impl<T: Real> Fluid<T> {
                 inside,
                 force,
                 flag_rows: inside_rows.unwrap_or((1, 0)),
+                flag_columns: inside_columns_known.then_some(&inside_columns[..]),
                 rates_out,
                 rates_in,
                 path: *path,
@@ -1179,6 +1196,8 @@ struct SweepContext<'a, T: Real> {
     force: &'a ForceField<T>,
     /// First and last row with an inside flag ((1, 0): none).
     flag_rows: (usize, usize),
+    /// Per row, the columns holding its flags (`Fluid::set_inside_rows`), if known.
+    flag_columns: Option<&'a [(u32, u32)]>,
     rates_out: &'a Rates<T>,
     rates_in: &'a Rates<T>,
     path: KernelPath,
@@ -1222,6 +1241,7 @@ impl<T: Real> SweepContext<'_, T> {
             fx: &self.force.fx[cells.clone()],
             fy: &self.force.fy[cells],
             force_mask: self.force.row_mask(y).unwrap_or(u64::MAX),
+            flag_columns: self.flag_columns.map_or((0, g.nx), |c| (c[y].0 as usize, c[y].1 as usize)),
             body: self.body,
             rates_out: self.rates_out,
             rates_in: self.rates_in,
@@ -1411,6 +1431,63 @@ mod tests {
         assert_eq!((t.population_bytes(), t.in_place()), (2 * one, false));
         t.step();
         assert!(f.all_finite() && r.all_finite() && t.all_finite());
+    }
+
+    /// In forced and flagged rows, the packs outside the columns that hold their force and
+    /// flags take the plain collision (`kernel::general_columns`), and the populations and
+    /// the wall stress stay those of the reference path to the bit: flags declared through
+    /// `set_inside_rows` with their exact columns (a pack's first and last lane, one column,
+    /// across the x seam), forces in a few blocks (also on the wall rows), f64 and f32, on
+    /// the detected and the portable path. Halfway, a flag is set through `inside_mut` outside
+    /// the declared columns (in a declared row, so no `flags_changed` is needed): from then on
+    /// the columns are unknown, and that flag's pack must take the flagged collision too.
+    #[test]
+    fn packs_outside_the_force_and_flag_columns_collide_to_the_reference_bits() {
+        fn run<T: Real>(path: KernelPath) -> (Vec<T>, Vec<u64>) {
+            let cfg = FluidConfig { tau_in: 4.0, ..FluidConfig::test_channel(72, 10, 0.04, 1) };
+            let mut f = Fluid::<T>::new(cfg).unwrap();
+            f.set_kernel_path(path).unwrap();
+            f.init_shear();
+            let g = f.grid();
+            let mut columns = vec![(g.nx as u32, 0u32); g.ny];
+            // Row, then flagged column runs [a, b): row 3's first flag in the last lane of a
+            // pack (columns 31 … 40 of packs of 4, 8 or 16 lanes), its last in the first lane
+            // of one (f64 AVX-512 and portable: 40 … 47).
+            let flagged: [(usize, &[(usize, usize)]); 4] =
+                [(3, &[(31, 41)]), (4, &[(17, 40)]), (5, &[(0, 3), (69, 72)]), (6, &[(8, 9)])];
+            for (y, runs) in flagged {
+                for &(a, b) in runs {
+                    f.inside[g.cell(a, y)..g.cell(b - 1, y) + 1].fill(1);
+                    columns[y] = (columns[y].0.min(a as u32), columns[y].1.max(b as u32));
+                }
+            }
+            f.set_inside_rows(Some((3, 6)), &columns);
+            let mut stress = Vec::new();
+            for step in 0..12 {
+                f.force_mut().clear();
+                for (x, y) in [(30, 0), (20, 2), (34, 3), (44, 4), (70, 5), (9, 7), (50, 9)] {
+                    f.force_mut().add(x, y, 1e-5 * (step + 1) as f64, -2e-5);
+                }
+                if step == 6 {
+                    f.inside_mut()[g.cell(60, 4)] = 1;
+                }
+                let w = f.step();
+                stress.extend([w.bottom.to_bits(), w.top.to_bits()]);
+            }
+            (f.populations(), stress)
+        }
+        fn check<T: Real>(path: KernelPath) {
+            let (fast, fast_stress) = run::<T>(path);
+            let (slow, slow_stress) = run::<T>(KernelPath::Reference);
+            assert_eq!(fast_stress, slow_stress, "{} {:?}: wall stress", T::NAME, path);
+            for (i, (a, b)) in fast.iter().zip(&slow).enumerate() {
+                assert_eq!(a.to_f64().to_bits(), b.to_f64().to_bits(), "{} {:?}: population {i}", T::NAME, path);
+            }
+        }
+        for path in [KernelPath::detect(), KernelPath::Portable] {
+            check::<f64>(path);
+            check::<f32>(path);
+        }
     }
 
     /// `step_prefilled` (the forced rows prefilled inside the sweep, the first and last row

@@ -62,6 +62,9 @@ pub(crate) struct RowInputs<'a, T> {
     /// when `FORCED`), or all ones where the row is wider than one word holds: packs on no
     /// marked block hold no force, and take the force-free collision without loading it.
     pub force_mask: u64,
+    /// Columns [lo, hi) that hold every inside flag of this row (read when `CONTRAST`), or
+    /// (0, nx) where they are not known: packs wholly outside take the plain collision.
+    pub flag_columns: (usize, usize),
     /// Uniform body force added to the field (read when `FORCED`).
     pub body: (T, T),
     pub rates_out: &'a Rates<T>,
@@ -263,8 +266,20 @@ pub(crate) fn update_row<
             assert!(out[q].len() >= nx);
             dst[q] = out[q].as_mut_ptr();
         }
-        let ctx =
-            PackLoop { inp, src: &src, dst: &dst, addp: &addp, rin: &rin, rout: &rout, body, no_body, wall, last };
+        let general = if FORCED || CONTRAST { general_columns::<T, FORCED, CONTRAST>(inp, no_body) } else { (0, nx) };
+        let ctx = PackLoop {
+            inp,
+            src: &src,
+            dst: &dst,
+            addp: &addp,
+            rin: &rin,
+            rout: &rout,
+            body,
+            no_body,
+            wall,
+            last,
+            general,
+        };
         // With `RELOAD` the row is unswitched on `wall`, so that each load of a population is
         // one vector load (`Streams::get`); the row that keeps its packs tests it once per pack.
         // The edge columns, whose reads cross the periodic seam in x, with the interior packs
@@ -402,9 +417,14 @@ fn edge_pack<
         };
         dst[q] = c.dst[q].wrapping_add(x0);
     }
-    // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at L
-    // values of run q of `out` (x0 + L ≤ nx), which no source overlaps.
-    unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
+    if (FORCED || CONTRAST) && c.plain(x0) {
+        // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at
+        // L values of run q of `out` (x0 + L ≤ nx), which no source overlaps.
+        unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
+    } else {
+        // SAFETY: as above.
+        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
+    }
 }
 
 /// At most this many directions of a row pull across the x seam at either end: the three of
@@ -491,6 +511,50 @@ struct PackLoop<'a, T: Real, const L: usize> {
     no_body: bool,
     wall: bool,
     last: usize,
+    /// Columns [lo, hi) outside which the row holds no force and no flag (`general_columns`):
+    /// packs wholly outside take the plain collision.
+    general: (usize, usize),
+}
+
+/// The columns [lo, hi) of a forced or flagged row outside which no node carries a force
+/// (no marked block of `force_mask`, and no body force) or an inside flag: the hull of the
+/// marked blocks and of the flagged columns, (0, nx) where it cannot tell (a body force, a
+/// row wider than one mask word), and empty when the row holds neither.
+#[inline(always)]
+fn general_columns<T: Real, const FORCED: bool, const CONTRAST: bool>(
+    inp: &RowInputs<'_, T>,
+    no_body: bool,
+) -> (usize, usize) {
+    let nx = inp.grid.nx;
+    let (mut lo, mut hi) = (nx, 0);
+    if FORCED {
+        if !no_body || inp.force_mask == u64::MAX {
+            return (0, nx);
+        }
+        let m = inp.force_mask;
+        if m != 0 {
+            lo = m.trailing_zeros() as usize * crate::forcing::BLOCK;
+            hi = ((64 - m.leading_zeros() as usize) * crate::forcing::BLOCK).min(nx);
+        }
+    }
+    if CONTRAST {
+        let (a, b) = inp.flag_columns;
+        if a < b {
+            (lo, hi) = (lo.min(a), hi.max(b.min(nx)));
+        }
+    }
+    (lo, hi)
+}
+
+impl<T: Real, const L: usize> PackLoop<'_, T, L> {
+    /// Whether the pack of columns x0 … x0 + L − 1 lies wholly outside `general`: no node
+    /// of it carries a force or a flag, so it collides as in a plain row (the same bits: the
+    /// force-free collision of `collide_pack`, and the outside rates that the blend would
+    /// pick for every lane).
+    #[inline(always)]
+    fn plain(&self, x0: usize) -> bool {
+        x0 + L <= self.general.0 || x0 >= self.general.1
+    }
 }
 
 /// The interior columns of one row in packs of `L` (see `update_row`). `RELOAD`: the collision
@@ -515,10 +579,17 @@ fn pack_loop<
     let mut start = if L >= EDGE_PACK_LANES { L } else { 1 };
     loop {
         let x0 = start.min(c.last);
-        // SAFETY: 1 ≤ x0 ≤ last (nx − 2L with edge packs, nx − 1 − L with the seam pack), so
-        // x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside
-        // run q of `out`.
-        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
+        // A pack of a forced or flagged row that holds no force and no flag takes the plain
+        // collision (`PackLoop::plain`).
+        if (FORCED || CONTRAST) && c.plain(x0) {
+            // SAFETY: 1 ≤ x0 ≤ last (nx − 2L with edge packs, nx − 1 − L with the seam pack),
+            // so x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1
+            // inside run q of `out`.
+            unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(c, src, dst, x0, x0) };
+        } else {
+            // SAFETY: as above.
+            unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
+        }
         if x0 == c.last {
             break;
         }

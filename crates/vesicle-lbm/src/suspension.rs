@@ -96,7 +96,7 @@ impl<T: Real> Suspension<T> {
         if self.contrast() {
             let grid = self.fluid.grid();
             let any = self.filler.refill(&self.membranes, &grid, self.fluid.inside_mut());
-            self.fluid.set_inside_rows(if any { self.filler.rows() } else { None });
+            self.fluid.set_inside_rows(if any { self.filler.rows() } else { None }, self.filler.columns());
         }
     }
 
