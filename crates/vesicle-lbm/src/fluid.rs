@@ -1450,9 +1450,9 @@ mod tests {
             f.init_shear();
             let g = f.grid();
             let mut columns = vec![(g.nx as u32, 0u32); g.ny];
-            // Row, then flagged column runs [a, b): row 3's first flag in the last lane of a
-            // pack (columns 31 … 40 of packs of 4, 8 or 16 lanes), its last in the first lane
-            // of one (f64 AVX-512 and portable: 40 … 47).
+            // Row, then flagged column runs [a, b). Row 3's first flag, column 31, is the last
+            // lane of a pack of 4, 8 or 16 lanes; its last, column 40, the first lane of a pack
+            // of 4 or 8 (f64).
             let flagged: [(usize, &[(usize, usize)]); 4] =
                 [(3, &[(31, 41)]), (4, &[(17, 40)]), (5, &[(0, 3), (69, 72)]), (6, &[(8, 9)])];
             for (y, runs) in flagged {
