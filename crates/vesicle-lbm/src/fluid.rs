@@ -1438,7 +1438,7 @@ mod tests {
     /// the wall stress stay those of the reference path to the bit: flags declared through
     /// `set_inside_rows` with their exact columns (a pack's first and last lane, one column,
     /// across the x seam), forces in a few blocks (also on the wall rows), f64 and f32, on
-    /// the detected and the portable path. Halfway, a flag is set through `inside_mut` outside
+    /// the detected, the AVX2 and the portable path. Halfway, a flag is set through `inside_mut` outside
     /// the declared columns (in a declared row, so no `flags_changed` is needed): from then on
     /// the columns are unknown, and that flag's pack must take the flagged collision too.
     #[test]
@@ -1484,7 +1484,9 @@ mod tests {
                 assert_eq!(a.to_f64().to_bits(), b.to_f64().to_bits(), "{} {:?}: population {i}", T::NAME, path);
             }
         }
-        for path in [KernelPath::detect(), KernelPath::Portable] {
+        // AVX2 too where the CPU has it: its f64 rows take the seam pack, not edge packs.
+        for path in [KernelPath::detect(), KernelPath::Avx2, KernelPath::Portable].into_iter().filter(|p| p.supported())
+        {
             check::<f64>(path);
             check::<f32>(path);
         }
