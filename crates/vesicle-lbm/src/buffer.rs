@@ -5,8 +5,10 @@
 //! lines. Here the buffer starts on a 64-byte line (and on a 2 MiB boundary once it is that
 //! large), and on Linux large buffers are marked `MADV_HUGEPAGE`: with transparent huge pages
 //! in `madvise` mode that is what makes the kernel get 2 MiB pages, worth 10–45 % on
-//! bandwidth-bound grids (issue "Speed"; docs/performance.md). With THP `always` (this machine)
-//! the advice changes nothing; with `never` the kernel ignores it.
+//! bandwidth-bound grids (issue "Speed"; docs/performance.md). With THP `always` (some of the
+//! hosts of this project) the advice changes nothing; with `never` the kernel ignores it. The
+//! Zen 4 of the twenty-third session runs `madvise`, and there the population buffer of a 200²
+//! f64 run is in huge pages (`AnonHugePages` in `/proc/PID/smaps`).
 use crate::precision::Real;
 use std::alloc::{alloc_zeroed, dealloc, handle_alloc_error, Layout};
 use std::ops::{Deref, DerefMut};

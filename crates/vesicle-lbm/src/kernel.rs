@@ -294,7 +294,14 @@ pub(crate) fn update_row<
             update_column::<T, C, FORCED, CONTRAST>(inp, runs, &add, x, out);
         }
     }
-    wall_momentum(runs, links, nx)
+    // Rows away from the walls (every row of a periodic box) reflect no population: tested
+    // here, they skip the call, whose set-up alone was 0.7 % of the 200² box's step (perf,
+    // twenty-third session).
+    if links.iter().any(|l| l.wall) {
+        wall_momentum(runs, links, nx)
+    } else {
+        0.0
+    }
 }
 
 /// The `L` values of `run` at columns nx − L/2 + k − DX (mod nx), k = 0 … L − 1: what lane k
