@@ -235,7 +235,7 @@ mod tests {
                     let expect = (-3..=3)
                         .any(|s: i64| point_in_polygon([i as f64 + (s * grid.nx as i64) as f64, j as f64], &poly));
                     assert_eq!(inside[grid.cell(i, j)] != 0, expect, "trial {trial}: node ({i}, {j})");
-                    // The fluid runs the flagged kernel only on the rows the filler reports.
+                    // The fluid runs the flagged kernel only on the rows the filler reports,
                     // and the flagged collision only on the columns it reports for the row.
                     if expect {
                         let (lo, hi) = filler.rows().expect("a flagged node, so flagged rows");

@@ -424,14 +424,9 @@ fn edge_pack<
         };
         dst[q] = c.dst[q].wrapping_add(x0);
     }
-    if (FORCED || CONTRAST) && c.plain(x0) {
-        // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at
-        // L values of run q of `out` (x0 + L ≤ nx), which no source overlaps.
-        unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
-    } else {
-        // SAFETY: as above.
-        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
-    }
+    // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at L
+    // values of run q of `out` (x0 + L ≤ nx), which no source overlaps.
+    unsafe { general_or_plain_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
 }
 
 /// At most this many directions of a row pull across the x seam at either end: the three of
@@ -586,17 +581,10 @@ fn pack_loop<
     let mut start = if L >= EDGE_PACK_LANES { L } else { 1 };
     loop {
         let x0 = start.min(c.last);
-        // A pack of a forced or flagged row that holds no force and no flag takes the plain
-        // collision (`PackLoop::plain`).
-        if (FORCED || CONTRAST) && c.plain(x0) {
-            // SAFETY: 1 ≤ x0 ≤ last (nx − 2L with edge packs, nx − 1 − L with the seam pack),
-            // so x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1
-            // inside run q of `out`.
-            unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(c, src, dst, x0, x0) };
-        } else {
-            // SAFETY: as above.
-            unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
-        }
+        // SAFETY: 1 ≤ x0 ≤ last (nx − 2L with edge packs, nx − 1 − L with the seam pack), so
+        // x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside
+        // run q of `out`.
+        unsafe { general_or_plain_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
         if x0 == c.last {
             break;
         }
@@ -605,6 +593,36 @@ fn pack_loop<
         // with rows a multiple of 8 nodes long in a 64-byte aligned buffer they do not
         // straddle cache lines.
         start = (start / L + 1) * L;
+    }
+}
+
+/// [`one_pack`], with the plain collision where a forced or flagged row's pack holds no force
+/// and no flag (`PackLoop::plain`).
+///
+/// # Safety
+/// As for `one_pack`.
+#[inline(always)]
+unsafe fn general_or_plain_pack<
+    T: Real,
+    C: Collide,
+    const FORCED: bool,
+    const CONTRAST: bool,
+    const L: usize,
+    const WALL: bool,
+    const RELOAD: bool,
+>(
+    c: PackLoop<'_, T, L>,
+    src: &[*const T; Q],
+    dst: &[*mut T; Q],
+    x0: usize,
+    xs: usize,
+) {
+    if (FORCED || CONTRAST) && c.plain(x0) {
+        // SAFETY: the caller's.
+        unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(c, src, dst, x0, xs) }
+    } else {
+        // SAFETY: the caller's.
+        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, xs) }
     }
 }
 
