@@ -426,7 +426,7 @@ fn edge_pack<
     }
     // SAFETY: each src[q] points at L readable values (a run or `stage`), each dst[q] at L
     // values of run q of `out` (x0 + L ≤ nx), which no source overlaps.
-    unsafe { general_or_plain_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
+    unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(*c, &src, &dst, x0, 0) };
 }
 
 /// At most this many directions of a row pull across the x seam at either end: the three of
@@ -584,7 +584,7 @@ fn pack_loop<
         // SAFETY: 1 ≤ x0 ≤ last (nx − 2L with edge packs, nx − 1 − L with the seam pack), so
         // x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside
         // run q of `out`.
-        unsafe { general_or_plain_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
+        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
         if x0 == c.last {
             break;
         }
@@ -596,39 +596,10 @@ fn pack_loop<
     }
 }
 
-/// [`one_pack`], with the plain collision where a forced or flagged row's pack holds no force
-/// and no flag (`PackLoop::plain`).
-///
-/// # Safety
-/// As for `one_pack`.
-#[inline(always)]
-unsafe fn general_or_plain_pack<
-    T: Real,
-    C: Collide,
-    const FORCED: bool,
-    const CONTRAST: bool,
-    const L: usize,
-    const WALL: bool,
-    const RELOAD: bool,
->(
-    c: PackLoop<'_, T, L>,
-    src: &[*const T; Q],
-    dst: &[*mut T; Q],
-    x0: usize,
-    xs: usize,
-) {
-    if (FORCED || CONTRAST) && c.plain(x0) {
-        // SAFETY: the caller's.
-        unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(c, src, dst, x0, xs) }
-    } else {
-        // SAFETY: the caller's.
-        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, xs) }
-    }
-}
-
 /// One pack of `L` nodes, columns x0 … x0 + L − 1 of the row: their populations read from
 /// `src[q] + xs`, written to `dst[q] + xs` (`xs` = x0 for the interior packs, 0 for the edge
-/// packs, whose pointers point at their first lane already).
+/// packs, whose pointers point at their first lane already). A pack of a forced or flagged
+/// row that holds no force and no flag (`PackLoop::plain`) takes the plain collision.
 ///
 /// # Safety
 /// `src[q] + xs … + L` must be readable and `dst[q] + xs … + L` writable for every q, none of
@@ -649,6 +620,10 @@ unsafe fn one_pack<
     x0: usize,
     xs: usize,
 ) {
+    if (FORCED || CONTRAST) && c.plain(x0) {
+        // SAFETY: the caller's. (In the plain instance the condition is false at compile time.)
+        return unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(c, src, dst, x0, xs) };
+    }
     let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = c;
     let r = if CONTRAST {
         // SAFETY: x0 + L ≤ nx ≤ inside.len() (asserted in `update_row`). A raw read: the
