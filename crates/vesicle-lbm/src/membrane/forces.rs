@@ -11,6 +11,7 @@
 //! f = [κ(c_ss + c³/2) − cζ] n + ζ_s t, conserves momentum and angular momentum to round-off,
 //! and converges at O(ds²). F is the force the membrane exerts on the fluid.
 use super::{angle, Mechanics, Membrane};
+use crate::kernel::KernelPath;
 
 /// Per-segment and per-node scratch of the force pass (allocated once per membrane).
 #[derive(Debug, Clone, Default)]
@@ -34,6 +35,16 @@ impl Scratch {
 impl Membrane {
     /// Sets `force` to the internal forces −∇E_h (overwrites).
     pub fn internal_forces(&mut self, m: &Mechanics) {
+        self.internal_forces_in(m, KernelPath::detect())
+    }
+
+    /// [`internal_forces`](Self::internal_forces) compiled for the instruction set of `path`
+    /// (the portable build for `Portable` and `Reference`): the same operations, no fused
+    /// ones, so the same bits in each. On the Zen 5 of the twenty-fourth session the AVX-512
+    /// build's share of a coupled f64 step was 0.6 % of the samples, the AVX2 build's 1.0 %
+    /// (perf). Panics if the CPU does not run `path`.
+    fn internal_forces_in(&mut self, m: &Mechanics, path: KernelPath) {
+        assert!(path.supported(), "{path:?} is not supported by this CPU");
         let n = self.pos.len();
         if n == 0 {
             return;
@@ -51,12 +62,15 @@ impl Membrane {
             curv: &mut s.curv[..n],
             res: &mut s.res[..n],
         };
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 was just detected.
-            return unsafe { work.run_avx2() };
+        match path {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `path` is supported (asserted above).
+            KernelPath::Avx512 => unsafe { work.run_avx512() },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above.
+            KernelPath::Avx2 => unsafe { work.run_avx2() },
+            _ => work.run(),
         }
-        work.run()
     }
 
     /// The discrete energy E_h whose negative gradient `internal_forces` computes.
@@ -160,6 +174,13 @@ impl ForcePass<'_> {
     unsafe fn run_avx2(self) {
         self.run()
     }
+
+    /// `run` compiled with AVX-512: eight nodes per vector. The same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn run_avx512(self) {
+        self.run()
+    }
 }
 
 /// θ / l̄ at the node between a segment (tangent `tp`, length `lp`) and the next (`tk`, `lk`).
@@ -186,15 +207,21 @@ mod tests {
             .collect()
     }
 
+    /// A wobbly membrane of `n` nodes with its springs and area away from rest (rest lengths
+    /// times `stretch`, rest area times `swell`), so that all three terms act, and mechanics
+    /// for it.
+    fn stressed(n: usize, seed: f64, stretch: f64, swell: f64) -> (Membrane, Mechanics) {
+        let mut mem = Membrane::from_nodes(wobbly(n, seed));
+        for l in mem.rest_len.iter_mut() {
+            *l *= stretch;
+        }
+        mem.area0 *= swell;
+        (mem, Mechanics { kappa: 0.7, kappa_p: 0.3, kappa_a: 0.05 })
+    }
+
     #[test]
     fn internal_forces_are_minus_the_gradient_of_the_discrete_energy() {
-        let mut mem = Membrane::from_nodes(wobbly(100, 0.4));
-        // Springs and area away from rest so all three terms act.
-        for l in mem.rest_len.iter_mut() {
-            *l *= 0.98;
-        }
-        mem.area0 *= 1.01;
-        let mech = Mechanics { kappa: 0.7, kappa_p: 0.3, kappa_a: 0.05 };
+        let (mut mem, mech) = stressed(100, 0.4, 0.98, 1.01);
         mem.internal_forces(&mech);
         let mut worst: f64 = 0.0;
         let fmax = mem.force.iter().map(|f| f[0].abs().max(f[1].abs())).fold(0.0, f64::max);
@@ -212,6 +239,25 @@ mod tests {
         // Central differences with h = 1e-6 on E ~ 10: truncation O(h²) and cancellation
         // O(ε E/h) ~ 1e-9 of max|F| ~ 1 ([VN]: 1.2e-9); the issue asks for 1e-6.
         assert!(worst / fmax < 1e-6, "max |F + ∇E| / max|F| = {:e}", worst / fmax);
+    }
+
+    /// The AVX2 and AVX-512 builds of the force pass (whichever this CPU runs) give the
+    /// portable build's forces to the bit: lane-wise operations without fused ones round
+    /// alike at every width. A membrane of 101 nodes leaves a remainder for every vector width.
+    #[test]
+    fn vector_builds_of_the_force_pass_give_the_baseline_bits() {
+        let (mut mem, mech) = stressed(101, 0.9, 1.03, 0.99);
+        mem.internal_forces_in(&mech, KernelPath::Portable);
+        let bits = |m: &Membrane| m.force.iter().map(|f| f.map(f64::to_bits)).collect::<Vec<_>>();
+        let reference = bits(&mem);
+        assert!(mem.force.iter().all(|f| f[0] != 0.0 && f[1] != 0.0), "every node should carry a force");
+        let paths = [KernelPath::Avx2, KernelPath::Avx512, KernelPath::detect()];
+        for path in paths.into_iter().filter(|p| p.supported()) {
+            let mut m = mem.clone();
+            m.force.iter_mut().for_each(|f| *f = [0.0; 2]);
+            m.internal_forces_in(&mech, path);
+            assert_eq!(bits(&m), reference, "{path:?}");
+        }
     }
 
     #[test]
