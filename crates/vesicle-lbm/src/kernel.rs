@@ -624,6 +624,15 @@ unsafe fn one_pack<
         // SAFETY: the caller's. (In the plain instance the condition is false at compile time.)
         return unsafe { one_pack::<T, C, false, false, L, WALL, RELOAD>(c, src, dst, x0, xs) };
     }
+    // A pack of a forced and flagged row on no marked block (inside the vesicle, away from its
+    // membrane; a fifth of such a row's packs at R0 = 20) takes the flagged, force-free
+    // instance: the same blend and force-free collision as below, without the force's mask
+    // test and branch. In one process, the coupled f64 step at Λ = 8 ran 1.0042, 1.0024,
+    // 0.9997, 1.0026 and 1.0040 times as fast (400 paired blocks each, twenty-fourth session).
+    if FORCED && CONTRAST && c.no_body && !crate::forcing::mask_marks::<L>(c.inp.force_mask, x0) {
+        // SAFETY: the caller's.
+        return unsafe { one_pack::<T, C, false, true, L, WALL, RELOAD>(c, src, dst, x0, xs) };
+    }
     let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = c;
     let r = if CONTRAST {
         // SAFETY: x0 + L ≤ nx ≤ inside.len() (asserted in `update_row`). A raw read: the
