@@ -1484,7 +1484,7 @@ mod tests {
                 assert_eq!(a.to_f64().to_bits(), b.to_f64().to_bits(), "{} {:?}: population {i}", T::NAME, path);
             }
         }
-        // AVX2 too where the CPU has it: its f64 rows take the seam pack, not edge packs.
+        // AVX2 too where the CPU has it: its f64 packs are two registers wide, not one.
         for path in [KernelPath::detect(), KernelPath::Avx2, KernelPath::Portable].into_iter().filter(|p| p.supported())
         {
             check::<f64>(path);

@@ -12,20 +12,18 @@
 //!
 //! Two implementations of the same update:
 //! - `update_row_reference`: one node at a time, every index wrapped — obviously right;
-//! - `update_row`: the interior columns in packs of 8 neighbouring nodes (4 for f64 on AVX2,
-//!   `AVX2_F64_LANES`; 16 for f32 on AVX-512, `AVX512_F32_LANES`; `simd::Pack`): load one
+//! - `update_row`: the interior columns in packs of 8 neighbouring nodes (16 for f32 on
+//!   AVX-512, `AVX512_F32_LANES`; `simd::Pack`): load one
 //!   pack per direction straight from its source run, collide the pack (the same generic
 //!   collision code, instantiated lane-wise), store one pack per direction into the
 //!   destination. On the AVX2 path TRT reads the runs through
 //!   `Streams` instead: each population is loaded again where the collision needs it a second
 //!   time, and each pair is stored as soon as it is relaxed, so that fewer packs stay live
 //!   across the division. Raw run pointers checked once per row keep bounds checks and slice
-//!   lengths out of the loop. With L ≥ 8 lanes the first and the last L columns, whose
+//!   lengths out of the loop. The first and the last L columns, whose
 //!   reads cross the periodic seam in x, are two edge packs (`edge_pack`, the wrapped
 //!   directions staged in a small copy), and the interior packs between them start on
-//!   pack-width boundaries; with the four f64 lanes of AVX2 the two edge columns go in one
-//!   seam pack (`seam_pack`, its reads wrapped by fixed shuffles) and the interior packs
-//!   start at column 1 (`EDGE_PACK_LANES`). The last interior pack overlaps the one before it
+//!   pack-width boundaries. The last interior pack overlaps the one before it
 //!   instead of leaving a scalar tail. This replaced a chunked kernel that
 //!   staged every chunk in a stack buffer (118 → 121–146 MLUPS f64 TRT at 200²,
 //!   docs/performance.md).
@@ -144,8 +142,8 @@ pub(crate) fn update_row_reference<T: Real, C: Collide, const FORCED: bool, cons
 }
 
 /// Lanes per pack: one AVX-512 register of f64, half of one of f32 (a 256-bit register, the
-/// AVX2 path's f32 packs and the portable path's). The AVX2 path packs f64 in
-/// `AVX2_F64_LANES` instead (`row_avx2`), the AVX-512 path f32 in `AVX512_F32_LANES`.
+/// AVX2 path's f32 packs and the portable path's), two AVX2 registers of f64 (`row_avx2`).
+/// The AVX-512 path packs f32 in `AVX512_F32_LANES` instead.
 const LANES: usize = 8;
 
 /// Lanes per f32 pack on the AVX-512 path: one 512-bit register. Measured in one process
@@ -159,23 +157,6 @@ const LANES: usize = 8;
 /// lanes had been about 25 % slower than eight (sixth session, an older kernel,
 /// docs/performance.md); the machine is the Zen 4.
 const AVX512_F32_LANES: usize = 16;
-
-/// Lanes per f64 pack on the AVX2 path: one 256-bit register. With 8 lanes each of the nine
-/// populations took two of the sixteen registers, and the row reloaded spilled vectors inside
-/// its loop; with 4 the f64 TRT box ran 1.11–1.15× faster on a Zen 3 (twelfth session,
-/// docs/performance.md). The bits are the same: the lanes are independent nodes.
-const AVX2_F64_LANES: usize = 4;
-
-/// Packs of at least this many lanes take the edge columns of a row as two edge packs
-/// (`edge_pack`), narrower ones (the four f64 lanes of AVX2) as one seam pack (`seam_pack`).
-/// Measured in one process (`benches/ab/ab.sh c02e49d … box:…:avx2`, Zen 4, sixteenth
-/// session): with edge packs the AVX2 f64 TRT box ran 0.93–0.97× as fast as with the seam
-/// pack, since staging the wrapped directions costs about as much per row as the one pack it
-/// saves out of 51 (the f64 AVX2 row's samples outside its pack loop rose from 8 to 12 %);
-/// with eight lanes it saves one of 26 and the edge packs won (see `edge_pack`). With the
-/// staging moved ahead of the interior packs (`stage_edge`) four-lane edge packs measured
-/// 0.99× and 1.01× (median, total) against the seam pack: no gain, so the seam pack stays.
-const EDGE_PACK_LANES: usize = 8;
 
 /// One pack of nodes read from the source runs and written to the destination runs
 /// (`Populations`). A population is loaded again each time the collision asks for it: after the
@@ -233,10 +214,9 @@ pub(crate) fn update_row<
     // Rows next to a moving wall add Ladd's term; elsewhere the populations are copied as they
     // are (the reference path follows the same rule, so the bits agree).
     let wall = links.iter().any(|l| l.add != 0.0);
-    // Rows of packs of at least `EDGE_PACK_LANES` lanes take two edge packs, narrower ones
-    // the seam pack (`edge_pack`, `seam_pack`).
-    let edges = L >= EDGE_PACK_LANES;
-    if (edges && nx >= 2 * L) || (!edges && nx >= L + 2) {
+    // Two edge packs and the interior packs between them (`edge_pack`) need 2L columns.
+    const { assert!(L >= 8, "edge packs of fewer than 8 lanes were measured slower (row_avx2)") };
+    if nx >= 2 * L {
         let mut addp = [Pack::<T, L>::ZERO; Q];
         for q in 0..Q {
             addp[q] = Pack::splat(add[q]);
@@ -245,12 +225,12 @@ pub(crate) fn update_row<
         let rout = Pack::rates(inp.rates_out);
         let body = (Pack::<T, L>::splat(inp.body.0), Pack::<T, L>::splat(inp.body.1));
         let no_body = inp.body.0 == T::ZERO && inp.body.1 == T::ZERO;
-        // Interior columns in packs: L … nx − L − 1 between two edge packs (`edge_pack`), or
-        // 1 … nx − 2 beside a seam pack (`seam_pack`). The last pack is shifted left to end at
+        // Interior columns in packs: L … nx − L − 1 between two edge packs (`edge_pack`).
+        // The last pack is shifted left to end at
         // the last interior column and overlaps the one before it where the packs do not fit
         // exactly, recomputing a few columns from the same inputs (same bits), so there is no
         // scalar tail.
-        let last = if edges { nx - 2 * L } else { nx - 1 - L };
+        let last = nx - 2 * L;
         // Raw run pointers, checked once here, so that the hot loop has no bounds checks and
         // keeps 18 pointers in registers instead of 18 slices (pointer + length) on the stack.
         // Column x of direction q reads element x − dx of its source run; for the interior
@@ -285,9 +265,9 @@ pub(crate) fn update_row<
         // The edge columns, whose reads cross the periodic seam in x, with the interior packs
         // (`edges_and_interior`).
         match (RELOAD, wall) {
-            (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx, out),
-            (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx, out),
-            (false, _) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, false>(&ctx, out),
+            (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx),
+            (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx),
+            (false, _) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, false>(&ctx),
         }
     } else {
         for x in 0..nx {
@@ -304,75 +284,6 @@ pub(crate) fn update_row<
     }
 }
 
-/// The `L` values of `run` at columns nx − L/2 + k − DX (mod nx), k = 0 … L − 1: what lane k
-/// of the seam pack (column nx − L/2 + k, mod nx) pulls along a link with c_x = DX. Two
-/// vector loads, the last L and the first L values of the run, and a shuffle fixed at
-/// compile time. Needs nx ≥ L.
-#[inline(always)]
-fn seam_window<U: Copy, const L: usize, const DX: isize>(run: &[U], nx: usize) -> [U; L] {
-    let tail: [U; L] = run[nx - L..nx].try_into().expect("nx >= L");
-    let head: [U; L] = run[..L].try_into().expect("nx >= L");
-    // Index j into tail ++ head: the column L/2 … before the seam, so j = L/2 + k − DX.
-    std::array::from_fn(|k| {
-        let j = (L / 2 + k) as isize - DX;
-        if j < L as isize {
-            tail[j as usize]
-        } else {
-            head[j as usize - L]
-        }
-    })
-}
-
-/// The two edge columns of a row in one pack of `L` lanes: columns nx − L/2 … nx − 1 and
-/// 0 … L/2 − 1 across the periodic seam in x, with their wrapped reads (`seam_window`). The
-/// lanes next to the edges were computed by the interior packs already, from the same inputs,
-/// so storing them again changes no bit. Replaces two scalar columns (`update_column`): with
-/// them, 10 % of the AVX2 row's samples fell outside its pack loop; in one process the seam
-/// pack made the f64 box 1.03× faster, and f32 no faster (docs/performance.md, thirteenth
-/// session). Used for packs of fewer than `EDGE_PACK_LANES` lanes (`edge_pack`).
-#[inline(always)]
-fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, const L: usize>(
-    c: &PackLoop<'_, T, L>,
-    out: &mut RowOut<'_, T>,
-) {
-    let PackLoop { inp, addp, rin, rout, body, no_body, wall, .. } = *c;
-    let nx = inp.grid.nx;
-    let half = L / 2;
-    let mut h = [Pack::<T, L>::ZERO; Q];
-    for q in 0..Q {
-        let run = inp.runs[q];
-        h[q] = Pack(match inp.links[q].dx {
-            -1 => seam_window::<T, L, -1>(run, nx),
-            0 => seam_window::<T, L, 0>(run, nx),
-            _ => seam_window::<T, L, 1>(run, nx),
-        });
-        if wall {
-            h[q] += addp[q];
-        }
-    }
-    let r = if CONTRAST {
-        let flags = seam_window::<u8, L, 0>(inp.inside, nx);
-        if flags.iter().all(|f| *f == 0) {
-            *rout
-        } else {
-            Pack::select_rates(&flags, rin, rout)
-        }
-    } else {
-        *rout
-    };
-    let f = if FORCED {
-        Some((Pack(seam_window::<T, L, 0>(inp.fx, nx)), Pack(seam_window::<T, L, 0>(inp.fy, nx))))
-    } else {
-        None
-    };
-    collide_pack::<T, C, _, FORCED, L>(&mut h, f, body, no_body, &r);
-    for q in 0..Q {
-        let run = &mut out[q][..nx];
-        run[nx - half..].copy_from_slice(&h[q].0[..half]);
-        run[..half].copy_from_slice(&h[q].0[half..]);
-    }
-}
-
 /// One edge pack of a row: columns 0 … L − 1 (`LEFT`) or nx − L … nx − 1, the packs whose
 /// reads cross the periodic seam in x. One lane of the directions with c_x = +1 (left edge)
 /// or −1 (right edge) pulls from the other end of the row; those directions read their `L`
@@ -380,15 +291,17 @@ fn seam_pack<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool, cons
 /// other direction straight from its run. Then the pack is one of `pack_loop`'s
 /// (`one_pack`). With the edge packs the interior packs start at column L and stay on
 /// pack-width boundaries: when nx is a multiple of L no column is computed twice. With a seam
-/// pack instead (`seam_pack`), a first interior pack at column 1 and a last one shifted left,
-/// a row of 200 nodes takes 26 packs of eight lanes; with edge packs 25. Measured in one
+/// pack instead (one pack of the two edge columns, removed since), a first interior pack at
+/// column 1 and a last one shifted left, a row of 200 nodes takes 26 packs of eight lanes;
+/// with edge packs 25. Measured in one
 /// process against that (`benches/ab/ab.sh c02e49d`, Zen 4 with AVX-512, sixteenth session,
 /// medians of block pairs): the 200² box 1.05–1.07× f64 TRT, 1.06–1.08× f32 TRT, 1.04× f32
 /// BGK; the paper-size coupled run 1.04–1.06× f32 (Λ = 4) and 1.03–1.06× f64 (Λ = 8); the
 /// AVX2 f32 box 1.01×. Building the edge windows from shuffles instead of `stage` was slower
 /// (0.93× f64, 0.91× f32 box, Zen 3), and so was reading `PackLoop` through a reference in
-/// the loop (0.84–0.88× f64: its fields were loaded again after every store). For four f64
-/// lanes the seam pack stays (`EDGE_PACK_LANES`).
+/// the loop (0.84–0.88× f64: its fields were loaded again after every store). The four-lane
+/// f64 packs of AVX2 had kept the seam pack; since the twenty-fifth session AVX2 packs f64 in
+/// eight lanes too (`row_avx2`).
 #[inline(always)]
 fn edge_pack<
     T: Real,
@@ -468,8 +381,7 @@ fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>,
     }
 }
 
-/// The interior packs of a row, then its edge columns: two edge packs, or for packs of fewer
-/// than `EDGE_PACK_LANES` lanes the seam pack.
+/// The interior packs of a row, then its two edge packs.
 #[inline(always)]
 fn edges_and_interior<
     T: Real,
@@ -481,23 +393,17 @@ fn edges_and_interior<
     const RELOAD: bool,
 >(
     c: &PackLoop<'_, T, L>,
-    out: &mut RowOut<'_, T>,
 ) {
-    if L >= EDGE_PACK_LANES {
-        let mut left = [[T::ZERO; L]; WRAPPED];
-        let mut right = [[T::ZERO; L]; WRAPPED];
-        stage_edge::<T, L, true>(c.inp, &mut left);
-        stage_edge::<T, L, false>(c.inp, &mut right);
-        // A row of exactly 2L columns is the two edge packs alone.
-        if c.inp.grid.nx > 2 * L {
-            pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
-        }
-        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, &left);
-        edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, &right);
-    } else {
+    let mut left = [[T::ZERO; L]; WRAPPED];
+    let mut right = [[T::ZERO; L]; WRAPPED];
+    stage_edge::<T, L, true>(c.inp, &mut left);
+    stage_edge::<T, L, false>(c.inp, &mut right);
+    // A row of exactly 2L columns is the two edge packs alone.
+    if c.inp.grid.nx > 2 * L {
         pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
-        seam_pack::<T, C, FORCED, CONTRAST, L>(c, out);
     }
+    edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, true>(c, &left);
+    edge_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD, false>(c, &right);
 }
 
 /// What the pack loop of one row reads (`update_row` checks the pointers once per row).
@@ -577,11 +483,11 @@ fn pack_loop<
     // which the compiler cannot tell from the stores to the destination runs.
     let c = *c;
     let (src, dst) = (c.src, c.dst);
-    // The first interior column: L after two edge packs, 1 after a seam pack.
-    let mut start = if L >= EDGE_PACK_LANES { L } else { 1 };
+    // The first interior column: L, after the left edge pack.
+    let mut start = L;
     loop {
         let x0 = start.min(c.last);
-        // SAFETY: 1 ≤ x0 ≤ last (nx − 2L with edge packs, nx − 1 − L with the seam pack), so
+        // SAFETY: 1 ≤ L ≤ x0 ≤ last = nx − 2L, so
         // x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside
         // run q of `out`.
         unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
@@ -842,7 +748,7 @@ struct PageAligned([u8; 8]);
 /// (twelfth session, docs/performance.md). An over-aligned local makes the compiler realign
 /// the frame, so the spill slots sit at the same page offsets in every process and behind
 /// every caller; at that build's offsets all 16 caller offsets ran at 181–193 MLUPS, and with
-/// the four-lane f64 packs since (`AVX2_F64_LANES`) at 205–208. Cost: an `and` of the stack
+/// the four-lane f64 packs of the twelfth to twenty-fourth sessions at 205–208. Cost: an `and` of the stack
 /// pointer per row. Not needed for AVX-512: on a Zen 4 the AVX-512 row ran alike from all 16
 /// caller offsets (slowest/fastest 0.974 f64 TRT, 0.953 f32 TRT, `examples/stack_offset.rs`
 /// with 10 rounds, sixteenth session).
@@ -855,13 +761,23 @@ unsafe fn row_avx2<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bool
     let page = PageAligned([0; 8]);
     // Kept alive across the call so that the realigned frame is not optimised away.
     std::hint::black_box(&page);
-    // f64 in one register per pack (`AVX2_F64_LANES`), and the collision's choice of reloads
-    // (`Collide::RELOADS_ON_AVX2`): the match is resolved at compile time.
-    let r = match (std::mem::size_of::<T>() == 8, C::RELOADS_ON_AVX2) {
-        (true, true) => update_row::<T, C, FORCED, CONTRAST, AVX2_F64_LANES, true>(inp, out),
-        (true, false) => update_row::<T, C, FORCED, CONTRAST, AVX2_F64_LANES, false>(inp, out),
-        (false, true) => update_row::<T, C, FORCED, CONTRAST, LANES, true>(inp, out),
-        (false, false) => update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out),
+    // Eight lanes in f64 (two registers per population) and f32 (one). From the twelfth to
+    // the twenty-fourth session f64 took four lanes, one register per population: with
+    // eight, the row had spilled vectors in its loop and ran 1.11–1.15× slower (Zen 3,
+    // twelfth session). Since TRT reads its populations again instead of keeping them
+    // (`Streams`, thirteenth session) and the buffer keeps each direction in a plane
+    // (eighteenth), eight lanes are the faster: in one process (`benches/ab/ab.sh`, Zen 3,
+    // twenty-fifth session) the f64 TRT box ran 1.049× and 1.047× as fast as with four, the
+    // coupled f64 run at Λ = 8 1.024×, the f64 BGK box 1.007×; sixteen lanes 0.914× (f64
+    // TRT) and, for f32, 0.972×. The loop takes about as many instructions per node (252
+    // per eight against 127 per four); two independent registers per population give the
+    // core more to overlap with each pack's division. The bits are the same: the lanes are
+    // independent nodes. The collision's choice of reloads (`Collide::RELOADS_ON_AVX2`):
+    // resolved at compile time.
+    let r = if C::RELOADS_ON_AVX2 {
+        update_row::<T, C, FORCED, CONTRAST, LANES, true>(inp, out)
+    } else {
+        update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out)
     };
     std::hint::black_box(&page);
     r

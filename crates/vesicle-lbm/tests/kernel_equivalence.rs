@@ -82,7 +82,7 @@ fn run<T: Real>(path: KernelPath, collision: CollisionKind, sc: Scene, body: boo
 
 fn check<T: Real + PartialEq>() {
     let channel = Boundary::Channel { lat_u_wall: 0.05 };
-    // In x — packs of eight lanes (f64 on AVX-512, f32 on AVX2 and portable): a row of at
+    // In x — packs of eight lanes (f64 and f32 on AVX2 and portable, f64 on AVX-512): a row of at
     // least 16 columns has two edge packs (columns 0 … 7 and nx−8 … nx−1, their reads across
     // the seam staged) and interior packs between them from column 8; 200: 23 interior packs
     // on pack boundaries; 30: two, the last shifted left to overlap the first; 24: one; 17:
@@ -92,10 +92,8 @@ fn check<T: Real + PartialEq>() {
     // to 168; 56: two, the second shifted to overlap the first; 48: one on pack boundaries;
     // 40: one at column 8, overlapping both edge packs; 33: one at column 1, overlapping the
     // left one; 32: the edge packs alone; 30 and below: column by column.
-    // The four f64 lanes of AVX2 take the seam pack of the two edge columns instead, then
-    // interior packs from column 1 (column 4 computed twice), the last one shifted left to
-    // end at column nx − 2 (overlapping the one before it at 200, 30 and 10); one pack at 6
-    // (the seam pack covers the rest), none at 5 and 2. TRT on AVX2 takes the
+    // (Until the twenty-fifth session f64 on AVX2 took four lanes and a seam pack of the two
+    // edge columns; the widths 9, 8, 6 and 5 were chosen for it.) TRT on AVX2 takes the
     // reloading form (`Streams`) in every pack, the edge packs included. In y — a
     // channel of 23 rows; a periodic box of 23 rows (rows 0 and ny − 1 pull across the
     // seam), of 3 (row 2 overwrites row 0, which it then reads across the seam from the
