@@ -483,23 +483,20 @@ fn pack_loop<
     // which the compiler cannot tell from the stores to the destination runs.
     let c = *c;
     let (src, dst) = (c.src, c.dst);
-    // The first interior column: L, after the left edge pack.
-    let mut start = L;
-    loop {
-        let x0 = start.min(c.last);
-        // SAFETY: 1 ≤ L ≤ x0 ≤ last = nx − 2L, so
-        // x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and x0 + L ≤ nx − 1 inside
-        // run q of `out`.
+    // The interior packs from column L (after the left edge pack) on multiples of the pack
+    // width: the stores, and the loads of the directions with c_x = 0, then do not straddle
+    // cache lines (rows a multiple of 8 nodes long in a 64-byte aligned buffer). The last
+    // pack ends at column nx − L − 1 and overlaps the one before it where nx is not a
+    // multiple of L (recomputing some columns from the same inputs: the same bits).
+    let mut x0 = L;
+    while x0 < c.last {
+        // SAFETY: 1 ≤ L ≤ x0 < last = nx − 2L, so x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every
+        // source run, and x0 + L ≤ nx − 1 inside run q of `out`.
         unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
-        if x0 == c.last {
-            break;
-        }
-        // The stores, and the loads of the directions with c_x = 0, start on a multiple of the
-        // pack width (after a first pack at column 1, column L is computed twice, same bits):
-        // with rows a multiple of 8 nodes long in a 64-byte aligned buffer they do not
-        // straddle cache lines.
-        start = (start / L + 1) * L;
+        x0 += L;
     }
+    // SAFETY: as above, with x0 = last.
+    unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, c.last, c.last) };
 }
 
 /// One pack of `L` nodes, columns x0 … x0 + L − 1 of the row: their populations read from
