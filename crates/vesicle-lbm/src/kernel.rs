@@ -488,15 +488,39 @@ fn pack_loop<
     // cache lines (rows a multiple of 8 nodes long in a 64-byte aligned buffer). The last
     // pack ends at column nx − L − 1 and overlaps the one before it where nx is not a
     // multiple of L (recomputing some columns from the same inputs: the same bits).
-    let mut x0 = L;
-    while x0 < c.last {
-        // SAFETY: 1 ≤ L ≤ x0 < last = nx − 2L, so x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every
-        // source run, and x0 + L ≤ nx − 1 inside run q of `out`.
-        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
-        x0 += L;
+    //
+    // Two forms of the same loop, the same packs in the same order. With eight f32 lanes (the
+    // AVX2 and portable f32 rows) a loop over the multiples of L and one last pack: with the
+    // clamped form below, LLVM passed the AVX2 f32 loop's run pointers from register to
+    // register (30 `mov`s in 143 instructions per pack; 10–17 in 121–134 with this form). In
+    // one process (Zen 3, twenty-fifth session) the AVX2 f32 TRT box ran 1.032× and 1.016× as
+    // fast, the paper-size f32 run 1.018×. Everywhere else the clamped form: with the loop
+    // form on every path `bench coupled` (AVX2 f64) gave 0.863 on average over seven runs
+    // against 0.879 alternately, and the AVX-512 paths, where the target of that ratio is
+    // tight, could not be measured on that host.
+    if std::mem::size_of::<T>() == 4 && L == 8 {
+        let mut x0 = L;
+        while x0 < c.last {
+            // SAFETY: 1 ≤ L ≤ x0 < last = nx − 2L, so x0 − dx ≥ 0 and x0 − dx + L ≤ nx for
+            // every source run, and x0 + L ≤ nx − 1 inside run q of `out`.
+            unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
+            x0 += L;
+        }
+        // SAFETY: as above, with x0 = last.
+        unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, c.last, c.last) };
+    } else {
+        let mut start = L;
+        loop {
+            let x0 = start.min(c.last);
+            // SAFETY: as above (L ≤ x0 ≤ last).
+            unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
+            if x0 == c.last {
+                break;
+            }
+            // (start / L + 1)·L = start + L, as the form measured before wrote it.
+            start = (start / L + 1) * L;
+        }
     }
-    // SAFETY: as above, with x0 = last.
-    unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, c.last, c.last) };
 }
 
 /// One pack of `L` nodes, columns x0 … x0 + L − 1 of the row: their populations read from
