@@ -13,6 +13,7 @@ use crate::forcing::ForceField;
 use crate::kernel::{dispatch, source_runs, KernelPath, RowInputs, RowOut};
 use crate::lattice::d2q9::{CX, CY, Q, W};
 use crate::precision::Real;
+use crate::simd::Pack;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -1119,6 +1120,13 @@ fn prefill_row_with<T: Real, const WALL: bool>(
 pub(crate) type StencilRef<'a> = (&'a [usize; 4], &'a [f64; 4], &'a [usize; 4], &'a [f64; 4]);
 
 /// The `PREFILL_CHUNK` nodes from interior index i (a loop the compiler vectorises whole).
+/// Each run is read as one pack and widened (`Pack::widen`): converted value by value, the
+/// f32 chunk took a scalar load, a conversion and a shuffle per value, and the prefill was 5 %
+/// of the paper-size f32 run (perf, twenty-sixth session). With the packs widened, that run
+/// was 1.020× as fast in one process (`benches/ab/ab.sh 7c2df05`, Zen 3), the coupled f64
+/// step at Λ = 8 1.00× (same bits). Fully in packs instead (moments and velocities too), the
+/// compiler paired the x and y velocities for the memo's stores and divided two lanes at a
+/// time: 0.975×.
 #[inline(always)]
 fn prefill_chunk<T: Real, const WALL: bool>(
     p: &PrefillRow<'_, T>,
@@ -1128,18 +1136,16 @@ fn prefill_chunk<T: Real, const WALL: bool>(
     const C: usize = PREFILL_CHUNK;
     let mut h = [[0.0f64; C]; Q];
     for q in 0..Q {
-        let s: &[T; C] = p.src[q][i..i + C].try_into().expect("a chunk");
-        for k in 0..C {
-            h[q][k] = if WALL { s[k].to_f64() + p.adds[q] } else { s[k].to_f64() };
-        }
+        let s = Pack::<T, C>::load(&p.src[q][i..]).widen();
+        h[q] = if WALL { (s + Pack::splat(p.adds[q])).0 } else { s.0 };
     }
-    let fx: &[T; C] = p.fx[i..i + C].try_into().expect("a chunk");
-    let fy: &[T; C] = p.fy[i..i + C].try_into().expect("a chunk");
+    let fx = Pack::<T, C>::load(&p.fx[i..]).widen().0;
+    let fy = Pack::<T, C>::load(&p.fy[i..]).widen().0;
     let [bx, by] = p.body;
     for k in 0..C {
         let hk = [h[0][k], h[1][k], h[2][k], h[3][k], h[4][k], h[5][k], h[6][k], h[7][k], h[8][k]];
         let (drho, jx, jy) = moments(&hk);
-        let (fxi, fyi) = (fx[k].to_f64() + bx, fy[k].to_f64() + by);
+        let (fxi, fyi) = (fx[k] + bx, fy[k] + by);
         let rho = 1.0 + drho;
         memo[k] = (p.stamp, (jx + 0.5 * fxi) / rho, (jy + 0.5 * fyi) / rho);
     }

@@ -35,6 +35,16 @@ impl<T: Real, const N: usize> Pack<T, N> {
         Pack(*a)
     }
 
+    /// Every lane converted (exactly) to f64: for f32, one widening conversion per register.
+    #[inline(always)]
+    pub fn widen(self) -> Pack<f64, N> {
+        let mut r = [0.0; N];
+        for i in 0..N {
+            r[i] = self.0[i].to_f64();
+        }
+        Pack(r)
+    }
+
     /// Whether every lane of `a` and of `b` is zero (±0): a pack of nodes without force.
     #[inline(always)]
     pub fn both_zero(a: Self, b: Self) -> bool {
