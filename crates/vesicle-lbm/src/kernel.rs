@@ -501,8 +501,9 @@ fn pack_loop<
     if std::mem::size_of::<T>() == 4 && L == 8 {
         let mut x0 = L;
         while x0 < c.last {
-            // SAFETY: 1 ≤ L ≤ x0 < last = nx − 2L, so x0 − dx ≥ 0 and x0 − dx + L ≤ nx for
-            // every source run, and x0 + L ≤ nx − 1 inside run q of `out`.
+            // SAFETY: 1 ≤ x0 ≤ last = nx − 2L (this loop runs for nx > 2L only, so last ≥ 1;
+            // x0 < last here), so x0 − dx ≥ 0 and x0 − dx + L ≤ nx for every source run, and
+            // x0 + L ≤ nx − 1 inside run q of `out`.
             unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
             x0 += L;
         }
@@ -512,7 +513,7 @@ fn pack_loop<
         let mut start = L;
         loop {
             let x0 = start.min(c.last);
-            // SAFETY: as above (L ≤ x0 ≤ last).
+            // SAFETY: as above (1 ≤ x0 ≤ last; x0 < L only where last < L).
             unsafe { one_pack::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c, src, dst, x0, x0) };
             if x0 == c.last {
                 break;
