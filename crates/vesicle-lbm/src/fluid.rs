@@ -10,7 +10,7 @@ use crate::collision::trt::Trt;
 use crate::collision::{Collide, CollisionKind, Rates};
 use crate::field::{Grid, RowRing};
 use crate::forcing::ForceField;
-use crate::kernel::{dispatch, source_runs, KernelPath, RowInputs, RowOut};
+use crate::kernel::{dispatch, dispatch_band, source_runs, KernelPath, RowInputs, RowOut};
 use crate::lattice::d2q9::{CX, CY, Q, W};
 use crate::precision::Real;
 use crate::simd::Pack;
@@ -123,6 +123,10 @@ pub struct Fluid<T: Real> {
     row_copies: Vec<T>,
     seam_runs: [bool; Q],
     links: Vec<[Link; Q]>,
+    /// Per row, whether every link streams from the rows y − 1, y, y + 1 without a wall or
+    /// the periodic seam in y (`streams_within`): such rows can go through the kernel in
+    /// bands (`sweep_in_place`).
+    streaming_rows: Vec<bool>,
     rates_out: Rates<T>,
     rates_in: Rates<T>,
     inside: Vec<u8>,
@@ -183,6 +187,7 @@ impl<T: Real> Fluid<T> {
         let grid = Grid { nx, ny };
         let links: Vec<[Link; Q]> = (0..ny).map(|y| cfg.boundary.row_links(&grid, y)).collect();
         let seam_runs = seam_runs(&links);
+        let streaming_rows = links.iter().enumerate().map(|(y, l)| streams_within(l, y)).collect();
         let ring = RowRing::new(&grid, std::mem::size_of::<T>());
         let mut fluid = Fluid {
             grid,
@@ -194,6 +199,7 @@ impl<T: Real> Fluid<T> {
             row_copies: vec![T::ZERO; grid.row_len()],
             seam_runs,
             links,
+            streaming_rows,
             rates_out: Rates::new(cfg.collision, cfg.tau_out),
             rates_in: Rates::new(cfg.collision, cfg.tau_in),
             inside: vec![0; grid.cells()],
@@ -690,6 +696,7 @@ impl<T: Real> Fluid<T> {
             row_copies,
             seam_runs,
             links,
+            streaming_rows,
             rates_out,
             rates_in,
             inside,
@@ -714,6 +721,7 @@ impl<T: Real> Fluid<T> {
             SweepContext {
                 grid: *grid,
                 links,
+                streaming_rows,
                 inside,
                 force,
                 flag_rows: inside_rows.unwrap_or((1, 0)),
@@ -1198,6 +1206,8 @@ impl<'a, T> SlotWriter<'a, T> {
 struct SweepContext<'a, T: Real> {
     grid: Grid,
     links: &'a [[Link; Q]],
+    /// `Fluid::streaming_rows`.
+    streaming_rows: &'a [bool],
     inside: &'a [u8],
     force: &'a ForceField<T>,
     /// First and last row with an inside flag ((1, 0): none).
@@ -1236,6 +1246,37 @@ impl<T: Real> SweepContext<'_, T> {
     /// The inputs of row y, with empty source runs for the caller to fill in place (a filled
     /// array moved into the struct was a `memcpy` call per row, 0.9 % of a coupled f32 step).
     #[inline(always)]
+    /// How many rows from `y` on form a band for `kernel::update_band` in the one-buffer
+    /// sweep with `ring` (0 or 1: row by row): rows that stream within y − 1 … y + 1
+    /// (`Fluid::streaming_rows`), take the plain kernel (no force, no flag, no body force),
+    /// and are longer than 32 nodes,
+    /// and whose source slots (of the old rows y − 1 … y + 1) and destination slot (that of
+    /// the old row y − 2) each go up by one from row to row, without wrapping around the ring.
+    fn band_from<const CONTRAST: bool>(&self, ring: &RowRing, y: usize) -> usize {
+        let ny = self.grid.ny;
+        // As `row`'s choice of the plain instance.
+        let plain = |y: usize| {
+            self.streaming_rows[y]
+                && !self.has_body
+                && !self.force.active[y]
+                && !(CONTRAST && (self.flag_rows.0..=self.flag_rows.1).contains(&y))
+        };
+        // Rows of more than two packs of the widest path (16 f32 lanes on AVX-512), which
+        // `update_band` asks for.
+        if self.path == KernelPath::Reference || self.grid.nx <= 32 || !plain(y) {
+            return 0;
+        }
+        // Slots s of rows y − 1 (the lowest source) and of the new row y, and the highest
+        // source row y + 1: the band ends before any of them would pass the last slot.
+        let (lo, hi, d) = (ring.slot(y - 1), ring.slot(y + 1), ring.slot_of_new(y));
+        let room = (ring.slots - lo).min(ring.slots - hi).min(ring.slots - d).min(ring.slots - ring.slot(y));
+        let mut n = 1;
+        while n < room && y + n < ny && plain(y + n) {
+            n += 1;
+        }
+        n
+    }
+
     fn row_inputs<'b>(&'b self, y: usize, empty: &'b [T]) -> RowInputs<'b, T> {
         let g = self.grid;
         let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
@@ -1285,6 +1326,13 @@ impl<T: Real> SweepContext<'_, T> {
 /// row two above it, `RowRing`): those read by a row two or more rows above. Only the last row
 /// of a periodic box reads so far (row 0, across the seam, its c_y = −1 runs 4, 7, 8); every
 /// other link pulls from the rows y − 1, y, y + 1. So the runs returned are row 0's.
+fn streams_within(links: &[Link; Q], y: usize) -> bool {
+    links.iter().enumerate().all(|(q, l)| {
+        let dy = crate::lattice::d2q9::CY[q] as i64;
+        l.src_q == q && l.src_y as i64 == y as i64 - dy && l.dx == CX[q] && l.add == 0.0 && !l.wall
+    })
+}
+
 fn seam_runs(links: &[[Link; Q]]) -> [bool; Q] {
     let mut save = [false; Q];
     for (y, row) in links.iter().enumerate() {
@@ -1310,6 +1358,14 @@ fn seam_runs(links: &[[Link; Q]]) -> [bool; Q] {
 /// 2 MiB L2 cache; why the ring: the earlier one-buffer sweep wrote each row over its own old
 /// values and first copied the runs still to be read into row buffers, and those copies were
 /// 22 % of a coupled f64 step's samples (docs/performance.md, ninth session).
+///
+/// Runs of plain rows whose slots follow each other go through the kernel as one band
+/// (`SweepContext::band_from`, `kernel::update_band`): the row set-up, the sweep's and the
+/// kernel's, is done once per band. In a 200² f32 box it had been about 1000 instructions per
+/// row next to 3500 for the row's 25 packs; with bands the box runs 1.08× as fast, the
+/// coupled f64 step at Λ = 8 1.05× (in one process, twenty-seventh session). The forced rows'
+/// prefill runs after the band that holds the row above them (the same values: those rows
+/// are final).
 fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<'_, T>, bufs: SweepBuffers<'_, T>) {
     let g = ctx.grid;
     let (ny, nx, rl) = (g.ny, g.nx, g.row_len());
@@ -1329,7 +1385,36 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
     let mut new_ring = ring;
     new_ring.advance();
     let mut prefill = bufs.prefill;
-    for y in 0..ny {
+    let mut y = 0;
+    while y < ny {
+        // A band of plain rows through the kernel at once (`kernel::update_band`): rows that
+        // stream every link within y − 1 … y + 1, hold no force and no flag, and whose source
+        // and destination slots follow each other in the buffer.
+        let rows = ctx.band_from::<CONTRAST>(&ring, y);
+        if rows >= 2 {
+            let row0 = ctx.row_inputs(y, &first[..0]);
+            let mut src = [std::ptr::null::<T>(); Q];
+            let mut dst = [std::ptr::null_mut::<T>(); Q];
+            let d = ring.slot_of_new(y);
+            for q in 0..Q {
+                let s = ring.slot(ctx.links[y][q].src_y);
+                // Row y + r reads slot s + r and writes slot d + r (`band_from`): inside `f`.
+                assert!(s + rows <= ring.slots && d + rows <= ring.slots);
+                src[q] = base.wrapping_add(ring.idx(&g, q, 0, s)) as *const T;
+                dst[q] = base.wrapping_add(ring.idx(&g, q, 0, d));
+            }
+            // SAFETY: rows y … y + rows − 1 read the slots of the old rows y − 1 … y + rows and
+            // write those of the old rows y − 2 … y + rows − 3, runs of `nx` values inside `f`
+            // (asserted above). A row never writes a slot that it or a later row reads (the
+            // new row y takes the slot of the old row y − 2, `RowRing::slot_of_new`).
+            unsafe { dispatch_band::<T, C>(ctx.path, &row0, &src, &dst, rows) };
+            for r in y..y + rows {
+                bufs.row_momentum[r] = 0.0;
+                sweep_prefill(ctx, &mut prefill, new_ring, base, len, r);
+            }
+            y += rows;
+            continue;
+        }
         let d = ring.slot_of_new(y);
         assert!(d < ring.slots);
         // The row's destination runs live in this block only: the prefill below reads them.
@@ -1355,31 +1440,44 @@ fn sweep_in_place<T: Real, C: Collide, const CONTRAST: bool>(ctx: &SweepContext<
             }
             bufs.row_momentum[y] = ctx.row::<C, CONTRAST>(y, &inp, &mut out);
         }
-        // Row r = y − 1 reads the new rows r − 1, r and r + 1 = y, all written now and none
-        // overwritten later in this sweep (each new row takes the slot of an old one). The
-        // first and the last row are left to the caller (in a periodic box they read each
-        // other).
-        if let (Some(SweepPrefill { memo, body, stamp }), true) = (prefill.as_mut(), y >= 2) {
-            let r = y - 1;
-            if ctx.force.active[r] {
-                // SAFETY: no mutable borrow of `f` is alive here (`out` was dropped, the
-                // source runs are shared), and this shared one ends with the call.
-                let f = unsafe { std::slice::from_raw_parts(base as *const T, len) };
-                let parts = PrefillParts {
-                    f,
-                    ring: new_ring,
-                    grid: g,
-                    links: ctx.links,
-                    force: ctx.force,
-                    body: *body,
-                    stamp: *stamp,
-                };
-                let (spans, count) = forced_spans(ctx.force, r, nx);
-                prefill_spans_dispatch(ctx.path, &parts, memo, r, &spans[..count]);
-            }
-        }
+        sweep_prefill(ctx, &mut prefill, new_ring, base, len, y);
+        y += 1;
     }
     bufs.ring.advance();
+}
+
+/// After the new row `y` of the one-buffer sweep: the prefill of row r = y − 1 if it is
+/// forced. Row r reads the new rows r − 1, r and r + 1 = y, all written now and none
+/// overwritten later in this sweep (each new row takes the slot of an old one). The first and
+/// the last row are left to the caller (in a periodic box they read each other).
+#[inline(always)]
+fn sweep_prefill<T: Real>(
+    ctx: &SweepContext<'_, T>,
+    prefill: &mut Option<SweepPrefill<'_>>,
+    new_ring: RowRing,
+    base: *mut T,
+    len: usize,
+    y: usize,
+) {
+    if let (Some(SweepPrefill { memo, body, stamp }), true) = (prefill.as_mut(), y >= 2) {
+        let r = y - 1;
+        if ctx.force.active[r] {
+            // SAFETY: no mutable borrow of `f` is alive here (the row's `out` was dropped, the
+            // source runs are shared), and this shared one ends with the call.
+            let f = unsafe { std::slice::from_raw_parts(base as *const T, len) };
+            let parts = PrefillParts {
+                f,
+                ring: new_ring,
+                grid: ctx.grid,
+                links: ctx.links,
+                force: ctx.force,
+                body: *body,
+                stamp: *stamp,
+            };
+            let (spans, count) = forced_spans(ctx.force, r, ctx.grid.nx);
+            prefill_spans_dispatch(ctx.path, &parts, memo, r, &spans[..count]);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -1413,6 +1511,56 @@ mod tests {
     fn channel(threads: usize) -> Fluid<f64> {
         let cfg = FluidConfig::test_channel(20, 10, 0.01, threads);
         Fluid::new(cfg).unwrap()
+    }
+
+    /// The one-buffer sweep's bands (`SweepContext::band_from`, `kernel::update_band`) hold
+    /// plain rows only (streaming within y − 1 … y + 1, no force, no flag), and their source and
+    /// destination slots go up by one from row to row without passing the ring's last slot,
+    /// whatever the ring's shift: checked over as many steps as the ring has slots, so that
+    /// the wrap falls on every row. Most rows go in bands: the ring's wrap leaves three rows
+    /// to go one by one (where the highest source, the middle and then the lowest source
+    /// slot or the destination slot is the last one), and a plain row left alone between
+    /// them and a forced or flagged one goes alone too, so at least 5 of the 10 plain rows.
+    /// The bits of the band sweep are `tests/kernel_equivalence.rs`'s.
+    #[test]
+    fn bands_hold_plain_rows_whose_slots_follow_each_other() {
+        let cfg = FluidConfig { boundary: Boundary::PeriodicBox, ..FluidConfig::test_channel(40, 14, 0.0, 1) };
+        let mut f = Fluid::<f64>::new(cfg).unwrap();
+        f.init_shear();
+        if f.kernel_path() == KernelPath::Reference {
+            return;
+        }
+        let ny = f.grid().ny;
+        for step in 0..ny + 2 {
+            // Row 6 forced and row 9 flagged: neither may be in a band.
+            f.force_mut().clear();
+            f.force_mut().add(3, 6, 1e-6, 0.0);
+            let g = f.grid();
+            f.inside_mut().fill(0);
+            f.inside_mut()[g.cell(5, 9)] = 1;
+            f.flags_changed();
+            let (ctx, bufs) = f.split_for_sweep();
+            let ring = *bufs.ring;
+            let (mut y, mut banded, mut bands) = (0, 0, 0);
+            while y < ny {
+                let n = ctx.band_from::<true>(&ring, y);
+                if n >= 2 {
+                    for r in y..y + n {
+                        assert!(r >= 1 && r + 1 < ny && r != 6 && r != 9, "step {step}: row {r} in a band");
+                        for k in [r - 1, r, r + 1] {
+                            assert_eq!(ring.slot(k), ring.slot(k - (r - y)) + (r - y), "step {step}: source row {k}");
+                        }
+                        assert_eq!(ring.slot_of_new(r), ring.slot_of_new(y) + (r - y), "step {step}: new row {r}");
+                    }
+                    banded += n;
+                    bands += 1;
+                }
+                y += n.max(1);
+            }
+            // Rows 1 … 12 less rows 6 and 9: 10 plain rows.
+            assert!(bands >= 1 && banded >= 5, "step {step}: {banded} rows in {bands} bands");
+            f.step();
+        }
     }
 
     /// One thread holds one population buffer; the second is allocated by the settings that

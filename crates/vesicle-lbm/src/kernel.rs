@@ -33,6 +33,9 @@
 //! `tests/kernel_equivalence.rs` checks cell by cell. `dispatch` picks AVX-512, AVX2 or the
 //! baseline instruction set at run time for the same source.
 //!
+//! The one-buffer sweep hands runs of plain rows to `update_band` instead of `update_row`
+//! row by row: the same packs of each row, with the row's set-up done once per band.
+//!
 //! Fast paths (DESIGN.md §6) are compile-time variants: `FORCED = false` skips the Guo terms
 //! for rows without force, `CONTRAST = false` skips the flag read when τ is uniform.
 use crate::boundary::Link;
@@ -264,10 +267,14 @@ pub(crate) fn update_row<
         // one vector load (`Streams::get`); the row that keeps its packs tests it once per pack.
         // The edge columns, whose reads cross the periodic seam in x, with the interior packs
         // (`edges_and_interior`).
+        let mut run_ptrs = [std::ptr::null::<T>(); Q];
+        for q in 0..Q {
+            run_ptrs[q] = runs[q].as_ptr();
+        }
         match (RELOAD, wall) {
-            (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx),
-            (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx),
-            (false, _) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, false>(&ctx),
+            (true, false) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, true>(&ctx, &run_ptrs),
+            (true, true) => edges_and_interior::<T, C, FORCED, CONTRAST, L, true, true>(&ctx, &run_ptrs),
+            (false, _) => edges_and_interior::<T, C, FORCED, CONTRAST, L, false, false>(&ctx, &run_ptrs),
         }
     } else {
         for x in 0..nx {
@@ -281,6 +288,66 @@ pub(crate) fn update_row<
         wall_momentum(runs, links, nx)
     } else {
         0.0
+    }
+}
+
+/// A band of `rows` consecutive plain rows (no force, no flag, no wall: every link streams,
+/// `Link::add` = 0) whose runs follow each other in the buffer: row r's run q starts at
+/// `src_runs[q] + r·nx`, its destination run at `dst_runs[q] + r·nx`. The same packs in the
+/// same order as `update_row` on each row in turn (the same bits), with the row's set-up
+/// done once for the band: per row of a 200² box that set-up and the sweep's were about
+/// 1000 instructions next to 3500 for its 25 packs (cachegrind, twenty-seventh session).
+/// `inp` is the band's first row (its links, rates and grid; every row of the band has the
+/// same `dx` and no wall).
+///
+/// # Safety
+/// For every r < rows and q: `src_runs[q] + r·nx` … `+ nx` readable, `dst_runs[q] + r·nx` …
+/// `+ nx` writable, and no destination run of row r overlapping a source run of row r or of
+/// a later row of the band. The rows are updated in ascending order.
+#[inline(always)]
+pub(crate) unsafe fn update_band<T: Real, C: Collide, const L: usize, const RELOAD: bool>(
+    inp: &RowInputs<'_, T>,
+    src_runs: &[*const T; Q],
+    dst_runs: &[*mut T; Q],
+    rows: usize,
+) {
+    let nx = inp.grid.nx;
+    let links = inp.links;
+    assert!(nx > 2 * L, "a band's rows hold interior packs");
+    for l in links {
+        assert!(l.add == 0.0 && !l.wall && l.dx.abs() <= 1, "a band's rows stream every link");
+    }
+    let addp = [Pack::<T, L>::ZERO; Q];
+    let rout = Pack::rates(inp.rates_out);
+    let zero = Pack::<T, L>::ZERO;
+    let mut dx = [0isize; Q];
+    for q in 0..Q {
+        dx[q] = links[q].dx as isize;
+    }
+    for r in 0..rows {
+        let (mut runs, mut src, mut dst) =
+            ([std::ptr::null::<T>(); Q], [std::ptr::null::<T>(); Q], [std::ptr::null_mut::<T>(); Q]);
+        for q in 0..Q {
+            runs[q] = src_runs[q].wrapping_add(r * nx);
+            // Column x of direction q reads element x − dx of its run (as in `update_row`).
+            src[q] = runs[q].wrapping_offset(-dx[q]);
+            dst[q] = dst_runs[q].wrapping_add(r * nx);
+        }
+        let ctx = PackLoop {
+            inp,
+            src: &src,
+            dst: &dst,
+            addp: &addp,
+            rin: &rout,
+            rout: &rout,
+            body: (zero, zero),
+            no_body: true,
+            wall: false,
+            last: nx - 2 * L,
+            general: (0, nx),
+        };
+        // The caller's contract: row r's runs are readable and writable, and apart.
+        edges_and_interior::<T, C, false, false, L, false, RELOAD>(&ctx, &runs);
     }
 }
 
@@ -359,14 +426,22 @@ const WRAPPED: usize = 3;
 /// f32 1.03×; `benches/ab/ab.sh`, Zen 4, sixteenth session). Our reading: a pack load right
 /// after the scalar stores that built it cannot be forwarded from them and waits until they
 /// are written.
+///
+/// # Safety
+/// `runs[q]` must point at `nx` readable values for every q (the row's source runs).
 #[inline(always)]
-fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>, stage: &mut [[T; L]; WRAPPED]) {
+unsafe fn stage_edge<T: Real, const L: usize, const LEFT: bool>(
+    inp: &RowInputs<'_, T>,
+    runs: &[*const T; Q],
+    stage: &mut [[T; L]; WRAPPED],
+) {
     let nx = inp.grid.nx;
     let wraps = if LEFT { 1 } else { -1 };
     let mut j = 0;
     for q in 0..Q {
         if inp.links[q].dx == wraps {
-            let run = inp.runs[q];
+            // SAFETY: the caller's (`nx` values).
+            let run = unsafe { std::slice::from_raw_parts(runs[q], nx) };
             // Panics on a fourth direction with this c_x (none in D2Q9).
             let st = &mut stage[j];
             j += 1;
@@ -381,7 +456,8 @@ fn stage_edge<T: Real, const L: usize, const LEFT: bool>(inp: &RowInputs<'_, T>,
     }
 }
 
-/// The interior packs of a row, then its two edge packs.
+/// The interior packs of a row, then its two edge packs. `runs`: the row's source runs
+/// (`c.src` without the x offsets), `nx` values each.
 #[inline(always)]
 fn edges_and_interior<
     T: Real,
@@ -393,11 +469,15 @@ fn edges_and_interior<
     const RELOAD: bool,
 >(
     c: &PackLoop<'_, T, L>,
+    runs: &[*const T; Q],
 ) {
     let mut left = [[T::ZERO; L]; WRAPPED];
     let mut right = [[T::ZERO; L]; WRAPPED];
-    stage_edge::<T, L, true>(c.inp, &mut left);
-    stage_edge::<T, L, false>(c.inp, &mut right);
+    // SAFETY: the callers checked the runs (`update_row`, `update_band`).
+    unsafe {
+        stage_edge::<T, L, true>(c.inp, runs, &mut left);
+        stage_edge::<T, L, false>(c.inp, runs, &mut right);
+    }
     // A row of exactly 2L columns is the two edge packs alone.
     if c.inp.grid.nx > 2 * L {
         pack_loop::<T, C, FORCED, CONTRAST, L, WALL, RELOAD>(c);
@@ -816,6 +896,73 @@ unsafe fn row_avx512<T: Real, C: Collide, const FORCED: bool, const CONTRAST: bo
         update_row::<T, C, FORCED, CONTRAST, AVX512_F32_LANES, false>(inp, out)
     } else {
         update_row::<T, C, FORCED, CONTRAST, LANES, false>(inp, out)
+    }
+}
+
+/// `update_band` on AVX2 (as `row_avx2`, in a page-aligned frame).
+///
+/// # Safety
+/// AVX2 and FMA, and `update_band`'s contract.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn band_avx2<T: Real, C: Collide>(inp: &RowInputs<'_, T>, src: &[*const T; Q], dst: &[*mut T; Q], rows: usize) {
+    let page = PageAligned([0; 8]);
+    std::hint::black_box(&page);
+    // SAFETY: the caller's.
+    unsafe {
+        if C::RELOADS_ON_AVX2 {
+            update_band::<T, C, LANES, true>(inp, src, dst, rows)
+        } else {
+            update_band::<T, C, LANES, false>(inp, src, dst, rows)
+        }
+    }
+    std::hint::black_box(&page);
+}
+
+/// `update_band` on AVX-512 (the lanes of `row_avx512`).
+///
+/// # Safety
+/// AVX-512 F and VL, FMA, and `update_band`'s contract.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,fma")]
+unsafe fn band_avx512<T: Real, C: Collide>(
+    inp: &RowInputs<'_, T>,
+    src: &[*const T; Q],
+    dst: &[*mut T; Q],
+    rows: usize,
+) {
+    // SAFETY: the caller's.
+    unsafe {
+        if std::mem::size_of::<T>() == 4 {
+            update_band::<T, C, AVX512_F32_LANES, false>(inp, src, dst, rows)
+        } else {
+            update_band::<T, C, LANES, false>(inp, src, dst, rows)
+        }
+    }
+}
+
+/// Updates a band of plain rows (`update_band`) with the chosen path, which must not be the
+/// reference one (it goes row by row).
+///
+/// # Safety
+/// `update_band`'s contract.
+pub(crate) unsafe fn dispatch_band<T: Real, C: Collide>(
+    path: KernelPath,
+    inp: &RowInputs<'_, T>,
+    src: &[*const T; Q],
+    dst: &[*mut T; Q],
+    rows: usize,
+) {
+    match path {
+        KernelPath::Reference => panic!("the reference path updates row by row"),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: the path was detected (as in `dispatch`); the rest is the caller's.
+        KernelPath::Avx512 => unsafe { band_avx512::<T, C>(inp, src, dst, rows) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above.
+        KernelPath::Avx2 => unsafe { band_avx2::<T, C>(inp, src, dst, rows) },
+        // SAFETY: the caller's.
+        _ => unsafe { update_band::<T, C, LANES, false>(inp, src, dst, rows) },
     }
 }
 
