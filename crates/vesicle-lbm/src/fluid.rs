@@ -1256,10 +1256,8 @@ impl<T: Real> SweepContext<'_, T> {
         let ny = self.grid.ny;
         // As `row`'s choice of the plain instance.
         let plain = |y: usize| {
-            self.streaming_rows[y]
-                && !self.has_body
-                && !self.force.active[y]
-                && !(CONTRAST && (self.flag_rows.0..=self.flag_rows.1).contains(&y))
+            let flagged = CONTRAST && (self.flag_rows.0..=self.flag_rows.1).contains(&y);
+            self.streaming_rows[y] && !self.has_body && !self.force.active[y] && !flagged
         };
         // Rows of more than two packs of the widest path (16 f32 lanes on AVX-512), which
         // `update_band` asks for.
