@@ -1243,15 +1243,12 @@ struct SweepPrefill<'a> {
 }
 
 impl<T: Real> SweepContext<'_, T> {
-    /// The inputs of row y, with empty source runs for the caller to fill in place (a filled
-    /// array moved into the struct was a `memcpy` call per row, 0.9 % of a coupled f32 step).
-    #[inline(always)]
     /// How many rows from `y` on form a band for `kernel::update_band` in the one-buffer
     /// sweep with `ring` (0 or 1: row by row): rows that stream within y − 1 … y + 1
     /// (`Fluid::streaming_rows`), take the plain kernel (no force, no flag, no body force),
-    /// and are longer than 32 nodes,
-    /// and whose source slots (of the old rows y − 1 … y + 1) and destination slot (that of
-    /// the old row y − 2) each go up by one from row to row, without wrapping around the ring.
+    /// are longer than 32 nodes, and whose source slots (of the old rows y − 1 … y + 1) and
+    /// destination slot (that of the old row y − 2) each go up by one from row to row,
+    /// without wrapping around the ring.
     fn band_from<const CONTRAST: bool>(&self, ring: &RowRing, y: usize) -> usize {
         let ny = self.grid.ny;
         // As `row`'s choice of the plain instance.
@@ -1275,6 +1272,9 @@ impl<T: Real> SweepContext<'_, T> {
         n
     }
 
+    /// The inputs of row y, with empty source runs for the caller to fill in place (a filled
+    /// array moved into the struct was a `memcpy` call per row, 0.9 % of a coupled f32 step).
+    #[inline(always)]
     fn row_inputs<'b>(&'b self, y: usize, empty: &'b [T]) -> RowInputs<'b, T> {
         let g = self.grid;
         let cells = g.cell(0, y)..g.cell(0, y) + g.nx;
@@ -1320,17 +1320,20 @@ impl<T: Real> SweepContext<'_, T> {
     }
 }
 
-/// Which runs the one-buffer sweep must save before a row's slot is overwritten (by the new
-/// row two above it, `RowRing`): those read by a row two or more rows above. Only the last row
-/// of a periodic box reads so far (row 0, across the seam, its c_y = −1 runs 4, 7, 8); every
-/// other link pulls from the rows y − 1, y, y + 1. So the runs returned are row 0's.
+/// Whether row `y`, with these links, streams every population from the rows y − 1, y,
+/// y + 1 (direction q from row y − c_qy, column x − c_qx), without a wall and without crossing
+/// the periodic seam in y: the rows `sweep_in_place` may put in a band.
 fn streams_within(links: &[Link; Q], y: usize) -> bool {
     links.iter().enumerate().all(|(q, l)| {
-        let dy = crate::lattice::d2q9::CY[q] as i64;
+        let dy = CY[q] as i64;
         l.src_q == q && l.src_y as i64 == y as i64 - dy && l.dx == CX[q] && l.add == 0.0 && !l.wall
     })
 }
 
+/// Which runs the one-buffer sweep must save before a row's slot is overwritten (by the new
+/// row two above it, `RowRing`): those read by a row two or more rows above. Only the last row
+/// of a periodic box reads so far (row 0, across the seam, its c_y = −1 runs 4, 7, 8); every
+/// other link pulls from the rows y − 1, y, y + 1. So the runs returned are row 0's.
 fn seam_runs(links: &[[Link; Q]]) -> [bool; Q] {
     let mut save = [false; Q];
     for (y, row) in links.iter().enumerate() {

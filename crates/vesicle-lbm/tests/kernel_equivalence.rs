@@ -100,7 +100,10 @@ fn check<T: Real + PartialEq>() {
     // saved copy), of 2 and of 1 (every neighbour a seam row, nothing overwritten that is
     // still read); a channel of 3 (two wall rows around one) and of 2 (the fewest). The short
     // grids only at nx ≥ 10: the narrow ones add no row handling the 23-row grids do not
-    // test.
+    // test. In the one-buffer sweep of the 23-row grids wider than 32 columns without body
+    // force, the plain rows 1 … 3 and 15 … 21 (5 too, alone) go through the kernel in bands
+    // (`kernel::update_band`), which the ring's wrap cuts at a different row in each of the
+    // 40 steps.
     let mut scenes = Vec::new();
     for nx in [200usize, 56, 48, 40, 33, 32, 30, 24, 17, 16, 10, 9, 8, 6, 5, 2] {
         for (ny, boundary) in [
